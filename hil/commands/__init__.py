@@ -1,0 +1,1 @@
+"""``tdsp hil`` subcommand modules (see :mod:`hil.cli`)."""

@@ -1,0 +1,1 @@
+"""The synthetic camera: perspective rendering of the venue and its people, with ground truth."""

@@ -1,0 +1,1 @@
+"""The simulated world: venue, obstacles, walking people and differential-drive robots."""

@@ -1,0 +1,22 @@
+"""``[camera]``: the frame source, chosen by URL."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from robot_runtime.config.base import Section
+
+
+class CameraConfig(Section):
+    url: str = Field(
+        "v4l2:///dev/video0",
+        min_length=1,
+        description="Frame source: v4l2:///dev/videoN, file://clip.mp4, ros2:///topic, sim://...",
+    )
+    fps: float = Field(10.0, gt=0, le=120, description="Requested frame rate [frames/s]")
+    stall_timeout_s: float = Field(
+        2.0, gt=0, le=60, description="No frame for this long means the camera stalled [s]"
+    )
+    queue_frames: int = Field(
+        2, ge=1, le=64, description="Frames buffered before the oldest is dropped [frames]"
+    )

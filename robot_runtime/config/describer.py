@@ -1,0 +1,37 @@
+"""``[describer]``: crop -> sentence + attributes."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from robot_runtime.config.base import Section
+
+
+class OpenAIBackendConfig(Section):
+    base_url: str = Field(
+        "http://127.0.0.1:8080/v1", min_length=1, description="OpenAI-compatible API root [URL]"
+    )
+    model: str = Field("qwen2.5-vl-3b-instruct", min_length=1, description="Served model name")
+    api_key_env: str = Field(
+        "TDSP_OPENAI_API_KEY", description="Environment variable holding the API key (optional)"
+    )
+    timeout_s: float = Field(10.0, gt=0, le=300, description="Per-request timeout [s]")
+    concurrency: int = Field(1, ge=1, le=16, description="Requests in flight")
+    max_tokens: int = Field(96, ge=8, le=4096, description="Reply length cap [tokens]")
+    prompt: str = Field(
+        "Describe this person's visible appearance in one sentence: presentation, hair, upper "
+        "garment type and colour, lower garment type and colour, shoes, accessories.",
+        min_length=1,
+        description="Instruction sent with each crop",
+    )
+
+
+class DescriberConfig(Section):
+    name: Literal["attributes", "openai"] = Field("attributes", description="Describer backend")
+    phrasing: Literal["canonical", "varied"] = Field(
+        "canonical", description="'varied' words the same attributes differently per view"
+    )
+    seed: int = Field(0, ge=0, description="Seed of the varied phrasing")
+    openai: OpenAIBackendConfig = OpenAIBackendConfig()

@@ -1,0 +1,18 @@
+"""``[keyframes]``: which crops get described, and how often."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from robot_runtime.config.base import Section
+
+
+class KeyframesConfig(Section):
+    interval_s: float = Field(
+        2.0, ge=0, le=600, description="Describe a track at most once per interval [s]"
+    )
+    min_height_px: int = Field(80, ge=16, le=480, description="Smallest crop worth describing [px]")
+    better_view: float = Field(
+        1.3, ge=1.0, le=10, description="Quality ratio that re-describes before the interval"
+    )
+    queue_size: int = Field(16, ge=1, le=1024, description="Crops waiting for the describer")

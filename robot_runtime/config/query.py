@@ -1,0 +1,18 @@
+"""``[query]``: the local query socket."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from robot_runtime.config.base import Section
+
+
+class QueryConfig(Section):
+    socket: str = Field(
+        "/run/tdsp/query.sock", min_length=1, description="Unix socket path (mode 0660) [path]"
+    )
+    max_request_bytes: int = Field(
+        65_536, ge=256, le=16 * 1024 * 1024, description="Largest request accepted [bytes]"
+    )
+    client_timeout_s: float = Field(5.0, gt=0, le=300, description="Idle client dropped after [s]")
+    max_clients: int = Field(8, ge=1, le=256, description="Concurrent clients")

@@ -1,0 +1,24 @@
+"""``[store]``: the SQLite cluster store and its memory bounds."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from robot_runtime.config.base import Section
+
+
+class StoreConfig(Section):
+    path: str = Field("store.sqlite", min_length=1, description="Store file, relative to data_dir")
+    max_observations_per_cluster: int = Field(
+        32, ge=1, le=10_000, description="Observations kept per cluster (counts are kept)"
+    )
+    max_clusters: int = Field(5_000, ge=1, le=1_000_000, description="Clusters kept")
+    max_thumbnail_bytes: int = Field(
+        12_000, ge=0, le=1_000_000, description="Largest JPEG thumbnail stored [bytes]"
+    )
+    max_db_bytes: int = Field(
+        256 * 1024 * 1024, ge=1 << 20, le=1 << 40, description="Store size bound [bytes]"
+    )
+    embedding_dtype: str = Field(
+        "float16", pattern="^(float16|int8)$", description="Stored embedding precision"
+    )

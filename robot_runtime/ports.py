@@ -1,0 +1,66 @@
+"""The ports between stages: tiny Protocols, two or three methods each.
+
+Adapters implement them and are chosen from explicit ``{name: class}`` tables (or by URL scheme)
+in the modules that build them; core code only ever sees these Protocols.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+
+from robot_runtime.types import Description, Detection, Frame
+
+
+class Clock(Protocol):
+    def now(self) -> float:
+        """Monotonic time [s]."""
+        ...
+
+
+class FrameSource(Protocol):
+    def read(self, timeout_s: float) -> Frame | None:
+        """Next frame, or ``None`` when none arrived within ``timeout_s``."""
+        ...
+
+    def close(self) -> None: ...
+
+
+class Detector(Protocol):
+    def detect(self, image: np.ndarray) -> list[Detection]:
+        """People in a BGR image, boxes in its pixel coordinates."""
+        ...
+
+
+class Describer(Protocol):
+    def describe(self, crop: np.ndarray) -> Description:
+        """One sentence, structured attributes and a confidence for a BGR person crop."""
+        ...
+
+
+class Embedder(Protocol):
+    dim: int
+
+    def embed(self, texts: Sequence[str]) -> np.ndarray:
+        """``(len(texts), dim)`` float32, rows L2-normalized."""
+        ...
+
+
+class Summarizer(Protocol):
+    def summarize(self, descriptions: Sequence[Description]) -> str:
+        """One representative sentence for a cluster's member descriptions."""
+        ...
+
+
+class PeerTransport(Protocol):
+    def send(self, channel: str, payload: bytes) -> None:
+        """Best effort: a full link drops and counts, never blocks perception."""
+        ...
+
+    def poll(self, timeout_s: float) -> list[tuple[str, bytes]]:
+        """Messages received since the last poll, as ``(channel, payload)``."""
+        ...
+
+    def close(self) -> None: ...

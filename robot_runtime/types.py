@@ -1,0 +1,77 @@
+"""Value types that cross stage boundaries. Pure: standard library and numpy only.
+
+Conventions: images are ``(H, W, 3)`` uint8 BGR arrays (OpenCV order); boxes are
+``(x1, y1, x2, y2)`` floats in pixels of the full frame; times are seconds on the injected clock;
+embeddings are float32 and L2-normalized.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from robot_runtime.attributes import PersonAttributes
+
+Box = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class Frame:
+    """One camera image. ``index`` counts frames of this source from 0; ``t`` is capture time."""
+
+    image: np.ndarray
+    t: float
+    index: int
+
+
+@dataclass(frozen=True, slots=True)
+class Detection:
+    """A detector output box with its best person-class score."""
+
+    box: Box
+    score: float
+    class_id: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class TrackedBox:
+    """A tracker output for one frame: a confirmed track's box (Kalman-smoothed) and state."""
+
+    track_id: int
+    box: Box
+    score: float
+    state: str  # "tentative" | "confirmed" | "lost"
+    hits: int
+    age_frames: int
+
+
+@dataclass(frozen=True, slots=True)
+class Description:
+    """A describer's output for one crop."""
+
+    text: str
+    attributes: PersonAttributes
+    confidence: float
+    source: str  # describer name, e.g. "attributes", "openai", "attributes(fallback)"
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """One described view of one tracked person, as stored and exchanged.
+
+    ``obs_id`` is globally unique: ``"<origin robot>:<seq>"``, ``seq`` increasing per origin.
+    """
+
+    obs_id: str
+    origin: str
+    seq: int
+    track_id: int
+    t: float
+    frame: int
+    box: Box
+    text: str
+    attributes: PersonAttributes
+    embedding: np.ndarray  # (D,) float32, L2-normalized
+    confidence: float = 1.0
+    thumbnail: bytes | None = field(default=None, repr=False)  # JPEG

@@ -1,0 +1,1 @@
+"""The robot's SQLite cluster store: observations, clusters, merges, bounded memory."""

@@ -1,0 +1,20 @@
+"""Shared fixtures. Test data (OpenCV's vtest.avi) is fetched by `make test` into .cache/testdata."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+TESTDATA = Path(os.environ.get("TDSP_TESTDATA", REPO / ".cache" / "testdata"))
+
+
+@pytest.fixture(scope="session")
+def vtest_path() -> Path:
+    """OpenCV's vtest.avi (real pedestrians, 768x576)."""
+    path = TESTDATA / "vtest.avi"
+    if not path.exists():
+        pytest.fail(f"{path} is missing: run `make install` (it fetches Debian's opencv-doc)")
+    return path
