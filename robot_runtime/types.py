@@ -75,3 +75,37 @@ class Observation:
     embedding: np.ndarray  # (D,) float32, L2-normalized
     confidence: float = 1.0
     thumbnail: bytes | None = field(default=None, repr=False)  # JPEG
+
+
+@dataclass(frozen=True, slots=True)
+class ClusterRecord:
+    """A hypothesized person: the representative of a group of observations.
+
+    ``cluster_id`` is globally unique, ``"<creating robot>:c<seq>"``. ``attribute_votes`` maps an
+    attribute key to ``{value: weight}``; ``revision`` increases on every change of the record.
+    """
+
+    cluster_id: str
+    summary: str
+    embedding: np.ndarray  # (D,) float32, L2-normalized embedding of ``summary``
+    attribute_votes: dict[str, dict[str, float]]
+    member_count: int  # all observations ever assigned (kept or evicted)
+    first_seen: float
+    last_seen: float
+    robots: frozenset[str]  # origin robots of its members
+    revision: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class MergeRecord:
+    """Cluster ``absorbed`` was merged into ``into``: anything addressed to it lands there.
+
+    ``origin``/``seq`` identify the record globally (the robot that decided the merge, and its
+    event sequence number), so merges propagate through the swarm idempotently.
+    """
+
+    absorbed: str
+    into: str
+    t: float
+    origin: str
+    seq: int
