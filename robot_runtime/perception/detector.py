@@ -1,0 +1,196 @@
+"""The ONNX person detector: an onnxruntime adapter implementing the ``Detector`` port.
+
+Runs any ultralytics YOLOv8/YOLO11 detection export (``[1, 4+nc, N]`` output; float32 or
+float16 input, read from the session). A static export whose input side differs from
+``input_size`` is re-shaped in memory (:func:`robot_runtime.perception.yolo_graph.with_input_size`).
+The math (letterbox geometry, decode, NMS) lives in the pure :mod:`robot_runtime.perception.yolo`.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from pathlib import Path
+
+import cv2
+import numpy as np
+import onnx
+import onnxruntime as ort
+
+from robot_runtime.config.detector import DetectorConfig
+from robot_runtime.errors import InputError, ModelError
+from robot_runtime.perception import yolo
+from robot_runtime.perception.models import resolve_detector_model
+from robot_runtime.perception.yolo_graph import static_input_size, with_input_size
+from robot_runtime.types import Detection
+
+logger = logging.getLogger(__name__)
+
+
+def load_detection_model(path: Path, input_size: int) -> onnx.ModelProto:
+    """Read an ultralytics export, re-shaped to ``input_size`` if it is static at another side.
+
+    Raises:
+        ModelError: unreadable file, not a single ``(1, 3, H, W)`` image input, or a static
+            model whose head cannot be re-shaped.
+    """
+    try:
+        model = onnx.load(str(path))
+    except Exception as error:  # onnx raises protobuf DecodeError, OSError, ValueError ...
+        raise ModelError(f"{path}: not a readable ONNX model: {error}") from None
+    if len(model.graph.input) != 1:
+        raise ModelError(f"{path}: expected one image input, got {len(model.graph.input)}")
+    size = static_input_size(model)
+    if size is not None and size != input_size:
+        logger.info("re-shaping %s from %d to %d px input", path.name, size, input_size)
+        model = with_input_size(model, input_size)
+    return model
+
+
+def make_session(model: onnx.ModelProto | str | Path, threads: int) -> ort.InferenceSession:
+    """A CPU onnxruntime session with ``threads`` intra-op threads (and no inter-op pool)."""
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = threads
+    options.inter_op_num_threads = 1
+    options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    source = model.SerializeToString() if isinstance(model, onnx.ModelProto) else str(model)
+    try:
+        return ort.InferenceSession(source, options, providers=["CPUExecutionProvider"])
+    except Exception as error:  # onnxruntime raises its own Fail/InvalidGraph/... types
+        raise ModelError(f"onnxruntime cannot load the model: {error}") from None
+
+
+def check_image(image: object) -> np.ndarray:
+    """A ``(H, W, 3)`` uint8 BGR image (``(H, W)`` grey is accepted and expanded).
+
+    Raises:
+        InputError: not an array, empty, not uint8, or not 1 or 3 channels.
+    """
+    if not isinstance(image, np.ndarray):
+        raise InputError(f"expected an image array, got {type(image).__name__}")
+    if image.ndim == 2:
+        image = np.repeat(image[:, :, None], 3, axis=2)
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise InputError(f"expected an (H, W, 3) BGR image, got shape {image.shape}")
+    if image.shape[0] == 0 or image.shape[1] == 0:
+        raise InputError(f"empty image of shape {image.shape}")
+    if image.dtype != np.uint8:
+        raise InputError(f"expected a uint8 image, got {image.dtype}")
+    return image
+
+
+def read_image(path: str | Path) -> np.ndarray:
+    """Decode an image file to BGR uint8; an empty, corrupt or missing file is an InputError."""
+    path = Path(path)
+    try:
+        data = np.fromfile(path, dtype=np.uint8)
+    except OSError as error:
+        raise InputError(f"{path}: cannot read: {error}") from None
+    image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    if image is None:
+        raise InputError(f"{path}: not a decodable image ({data.size} bytes)")
+    return image
+
+
+class OnnxDetector:
+    """People in BGR images, with an ultralytics ONNX model on onnxruntime."""
+
+    def __init__(
+        self,
+        model_path: str | Path,
+        input_size: int = 640,
+        *,
+        threads: int = 1,
+        score_threshold: float = 0.25,
+        nms_iou: float = 0.6,
+        person_class_ids: Sequence[int] = (0, 1),
+        max_detections: int = 100,
+    ) -> None:
+        """Load and warm up the model (one inference on a grey frame).
+
+        Args:
+            model_path: ultralytics detection export (.onnx).
+            input_size: letterboxed square input side [px], a multiple of 32.
+            threads: onnxruntime intra-op threads.
+            score_threshold: minimum person score kept, before NMS.
+            nms_iou: IoU above which NMS suppresses the weaker box.
+            person_class_ids: class ids that count as people.
+            max_detections: detections kept per image.
+
+        Raises:
+            ModelError: the file cannot be loaded or its output is not ``(1, 4+nc, N)`` with
+                the person class ids inside ``[0, nc)``.
+        """
+        self.model_path = Path(model_path)
+        self.input_size = input_size
+        self.score_threshold = score_threshold
+        self.nms_iou = nms_iou
+        self.person_class_ids = tuple(person_class_ids)
+        self.max_detections = max_detections
+        self._session = make_session(load_detection_model(self.model_path, input_size), threads)
+        model_input = self._session.get_inputs()[0]
+        self._input_name = model_input.name
+        self._input_dtype = np.float16 if model_input.type == "tensor(float16)" else np.float32
+        if model_input.type not in ("tensor(float)", "tensor(float16)"):
+            raise ModelError(f"{self.model_path}: expected a float image input, "
+                             f"got {model_input.type}")
+        self._warm_up()
+
+    @classmethod
+    def from_config(cls, config: DetectorConfig) -> OnnxDetector:
+        """Build from the ``[detector]`` section (``model`` = "int8", "fp32" or a path)."""
+        return cls(
+            resolve_detector_model(config.model, config.input_size),
+            config.input_size,
+            threads=config.threads,
+            score_threshold=config.score_threshold,
+            nms_iou=config.nms_iou,
+            person_class_ids=config.person_class_ids,
+            max_detections=config.max_detections,
+        )
+
+    def _warm_up(self) -> None:
+        grey = np.full((self.input_size, self.input_size, 3), yolo.PAD_VALUE, np.uint8)
+        tensor, _ = self.preprocess(grey)
+        output = self._infer(tensor)
+        try:
+            yolo.check_output_layout(output, self.person_class_ids)
+        except ModelError as error:
+            raise ModelError(f"{self.model_path}: {error}") from None
+
+    def preprocess(self, image: np.ndarray) -> tuple[np.ndarray, yolo.Letterbox]:
+        """Letterbox a BGR image to the ``(1, 3, S, S)`` RGB input in ``[0, 1]``."""
+        image = check_image(image)
+        geometry = yolo.letterbox_geometry(image.shape[0], image.shape[1], self.input_size)
+        if (geometry.new_height, geometry.new_width) != image.shape[:2]:
+            image = cv2.resize(image, (geometry.new_width, geometry.new_height),
+                               interpolation=cv2.INTER_LINEAR)
+        size = self.input_size
+        canvas = np.full((size, size, 3), yolo.PAD_VALUE, dtype=np.uint8)
+        canvas[geometry.top:geometry.top + geometry.new_height,
+               geometry.left:geometry.left + geometry.new_width] = image
+        tensor = canvas[:, :, ::-1].transpose(2, 0, 1)[None].astype(self._input_dtype)
+        tensor *= self._input_dtype(1.0 / 255.0)
+        return np.ascontiguousarray(tensor), geometry
+
+    def _infer(self, tensor: np.ndarray) -> np.ndarray:
+        try:
+            output = self._session.run(None, {self._input_name: tensor})[0]
+        except Exception as error:  # onnxruntime's own exception types
+            raise ModelError(f"{self.model_path}: inference failed: {error}") from None
+        return np.asarray(output, dtype=np.float32)
+
+    def raw_output(self, image: np.ndarray) -> tuple[np.ndarray, yolo.Letterbox]:
+        """The model's ``(1, 4+nc, N)`` output for an image, and the letterbox used."""
+        tensor, geometry = self.preprocess(image)
+        return self._infer(tensor), geometry
+
+    def detect(self, image: np.ndarray) -> list[Detection]:
+        """People in a BGR image, boxes in its pixels, best score first.
+
+        Raises:
+            InputError: not a non-empty ``(H, W, 3)`` uint8 image.
+        """
+        output, geometry = self.raw_output(image)
+        return yolo.postprocess(output, geometry, self.person_class_ids, self.score_threshold,
+                                self.nms_iou, self.max_detections)
