@@ -17,5 +17,23 @@ class TrackerConfig(Section):
     buffer_frames: int = Field(
         30, ge=1, le=600, description="Lost-track buffer at 30 fps, scaled by the camera fps [frames]"
     )
+    max_lost_tracks: int = Field(
+        256, ge=1, le=10000, description="Lost tracks kept for re-association; oldest go first"
+    )
     cmc: Literal["off", "sparse"] = Field("off", description="Camera-motion compensation")
+    cmc_max_corners: int = Field(
+        200, ge=8, le=2000, description="Corners tracked by sparse-flow CMC per frame [corners]"
+    )
+    cmc_downscale: int = Field(
+        2, ge=1, le=8, description="CMC works on the frame shrunk by this factor"
+    )
     appearance: bool = Field(False, description="Use a colour-histogram appearance cue")
+    proximity: float = Field(
+        0.5, gt=0, le=1, description="Appearance may match only pairs with 1 - IoU below this"
+    )
+    appearance_match: float = Field(
+        0.25, gt=0, le=1, description="Largest halved cosine distance trusted as a match"
+    )
+    appearance_momentum: float = Field(
+        0.9, ge=0, lt=1, description="EMA weight of a track's past appearance embedding"
+    )
