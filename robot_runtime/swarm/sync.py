@@ -1,0 +1,337 @@
+"""Announce, encounter and delta sync: the exchange's state machine, one instance per robot.
+
+Every event a robot originates (an observation or a merge decision) carries the next value of
+that robot's sequence counter, so a robot's knowledge is summarized by a **version vector**
+``{origin: highest sequence held}``. Robots announce their pose and vector periodically; a robot
+that hears a peer within ``range_m`` holding events it lacks asks it (``sync_request`` with its
+own vector, at most once per ``cooldown_s``), and the peer streams **chunks** of exactly the
+missing events, each under ``max_message_bytes``. A chunk states, per origin, the sequence range
+``(from, to]`` it covers completely; the receiver applies a range only if it already holds
+everything up to ``from`` (so lost or reordered chunks are ignored, never leave holes) and then
+records ``to``. An encounter that ends half-way resumes next time from the receiver's vector.
+Applying data is idempotent: an observation already held is skipped, a merge already applied
+changes nothing.
+
+The engine does no I/O of its own: it reads the store through :class:`ExchangeStore`, hands new
+data to a :class:`RemoteSink` (clustering + store writes, the daemon's job), and sends through a
+:class:`~robot_runtime.ports.PeerTransport`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import OrderedDict
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from robot_runtime.config.exchange import ExchangeConfig
+from robot_runtime.errors import ProtocolError
+from robot_runtime.ports import PeerTransport
+from robot_runtime.swarm import codec
+from robot_runtime.swarm.auth import DropReason, Envelope
+from robot_runtime.types import ClusterRecord, MergeRecord, Observation
+
+logger = logging.getLogger(__name__)
+
+CHANNEL_OF_KIND = {codec.ANNOUNCE: "announce", codec.SYNC_REQUEST: "sync",
+                   codec.SYNC_CHUNK: "sync", codec.QUERY: "query", codec.ANSWER: "query"}
+FAR = 1 << 62  # a sequence beyond any real one: "nothing after this" in a restricted vector
+CHUNK_MARGIN = 512  # envelope overhead reserved in each chunk [bytes]
+FETCH_LIMIT = 256  # events read from the store per origin per chunk
+
+
+class ExchangeStore(Protocol):
+    """What the exchange reads from the robot's store."""
+
+    def version_vector(self) -> dict[str, int]: ...
+    def observations_after(self, vector: Mapping[str, int], limit: int) -> list[tuple[Observation, str]]: ...
+    def merges_after(self, vector: Mapping[str, int], limit: int) -> list[MergeRecord]: ...
+    def get_cluster(self, cluster_id: str) -> ClusterRecord | None: ...
+    def has_observation(self, obs_id: str) -> bool: ...
+
+
+class RemoteSink(Protocol):
+    """Where received data goes (clustering decides, the store persists)."""
+
+    def apply_remote(self, cluster: ClusterRecord, observations: Sequence[Observation]) -> None: ...
+    def apply_remote_merge(self, merge: MergeRecord) -> None: ...
+    def note_version(self, origin: str, seq: int) -> None: ...
+
+
+QueryHandler = Callable[[str, int], list[dict[str, Any]]]
+
+
+@dataclass
+class ExchangeStats:
+    bytes_sent: int = 0
+    bytes_received: int = 0
+    messages_sent: int = 0
+    messages_received: int = 0
+    syncs_requested: int = 0
+    syncs_served: int = 0
+    chunks_sent: int = 0
+    chunks_applied: int = 0
+    ranges_skipped: int = 0
+    observations_received: int = 0
+    merges_received: int = 0
+    send_failures: int = 0
+    dropped: dict[str, int] = field(default_factory=dict)
+
+    def drop(self, reason: str) -> None:
+        self.dropped[reason] = self.dropped.get(reason, 0) + 1
+
+    def as_dict(self) -> dict[str, Any]:
+        return {**{k: v for k, v in vars(self).items() if k != "dropped"}, "dropped": dict(self.dropped)}
+
+
+@dataclass
+class _Peer:
+    pose: tuple[float, float, float]
+    vector: dict[str, int]
+    heard_at: float
+    last_request: float = -math.inf
+
+
+@dataclass
+class _Outbound:
+    """A sync being served: what the requester holds, advanced chunk by chunk."""
+
+    cursor: dict[str, int]
+    started: float
+
+
+class Exchange:
+    """One robot's side of the swarm exchange; call :meth:`tick` from one thread."""
+
+    def __init__(self, config: ExchangeConfig, envelope: Envelope, transport: PeerTransport,
+                 store: ExchangeStore, sink: RemoteSink, pose: Callable[[], tuple[float, float, float]],
+                 query_handler: QueryHandler | None = None, max_peers: int = 64,
+                 chunks_per_tick: int = 4) -> None:
+        self._config = config
+        self._envelope = envelope
+        self._transport = transport
+        self._store = store
+        self._sink = sink
+        self._pose = pose
+        self._query_handler = query_handler
+        self._peers: OrderedDict[str, _Peer] = OrderedDict()
+        self._outbound: OrderedDict[str, _Outbound] = OrderedDict()
+        self._max_peers = max_peers
+        self._chunks_per_tick = chunks_per_tick
+        self._last_announce = -math.inf
+        self.stats = ExchangeStats()
+
+    @property
+    def robot_id(self) -> str:
+        return self._envelope.sender
+
+    # --- the loop -------------------------------------------------------------------------
+
+    def tick(self, now: float, timeout_s: float = 0.0) -> None:
+        """Receive and handle messages, announce when due, stream pending chunks."""
+        for channel, wire in self._transport.poll(timeout_s):
+            self._receive(channel, wire, now)
+        if now - self._last_announce >= self._config.announce_period_s:
+            self._last_announce = now
+            vector = self._store.version_vector()
+            self._send(codec.ANNOUNCE, codec.encode_announce(codec.Announce(self._pose(), vector)))
+        self._serve(now)
+
+    def _send(self, kind: int, body: bytes) -> bool:
+        try:
+            wire = self._envelope.seal(kind, body)
+            self._transport.send(CHANNEL_OF_KIND[kind], wire)
+        except Exception as error:  # a broken link must never stop the caller
+            self.stats.send_failures += 1
+            logger.warning("swarm send (%s) failed: %s", codec.KINDS[kind], error)
+            return False
+        self.stats.bytes_sent += len(wire)
+        self.stats.messages_sent += 1
+        return True
+
+    def _receive(self, channel: str, wire: bytes, now: float) -> None:
+        self.stats.bytes_received += len(wire)
+        try:
+            opened = self._envelope.open(wire)
+        except DropReason as drop:
+            if drop.reason != "own":
+                self.stats.drop(drop.reason)
+            return
+        self.stats.messages_received += 1
+        try:
+            if opened.kind == codec.ANNOUNCE:
+                self._on_announce(opened.sender, codec.decode_announce(opened.body), now)
+            elif opened.kind == codec.SYNC_REQUEST:
+                self._on_sync_request(opened.sender, codec.decode_sync_request(opened.body), now)
+            elif opened.kind == codec.SYNC_CHUNK:
+                self._on_chunk(codec.decode_sync_chunk(opened.body))
+            elif opened.kind == codec.QUERY:
+                self._on_query(opened.sender, codec.decode_query(opened.body))
+            elif opened.kind == codec.ANSWER:
+                pass  # answers are for base stations
+            else:
+                self.stats.drop("unknown_kind")
+        except ProtocolError as error:
+            self.stats.drop("malformed")
+            logger.debug("malformed %s from %s: %s", codec.KINDS.get(opened.kind), opened.sender, error)
+
+    # --- announce and encounter -----------------------------------------------------------
+
+    def _on_announce(self, sender: str, announce: codec.Announce, now: float) -> None:
+        peer = self._peers.pop(sender, None)
+        if peer is None:
+            peer = _Peer(announce.pose, announce.vector, now)
+        peer.pose, peer.vector, peer.heard_at = announce.pose, announce.vector, now
+        self._peers[sender] = peer
+        while len(self._peers) > self._max_peers:
+            self._peers.popitem(last=False)
+        x, y, _ = self._pose()
+        if math.hypot(announce.pose[0] - x, announce.pose[1] - y) > self._config.range_m:
+            return
+        mine = self._store.version_vector()
+        lacking = any(seq > mine.get(origin, 0) for origin, seq in announce.vector.items())
+        if lacking and now - peer.last_request >= self._config.cooldown_s:
+            peer.last_request = now
+            if self._send(codec.SYNC_REQUEST, codec.encode_sync_request(codec.SyncRequest(sender, mine))):
+                self.stats.syncs_requested += 1
+
+    def in_range(self) -> list[str]:
+        """Peers heard recently whose announced pose is within range."""
+        x, y, _ = self._pose()
+        return [p for p, s in self._peers.items()
+                if math.hypot(s.pose[0] - x, s.pose[1] - y) <= self._config.range_m]
+
+    # --- serving a sync -------------------------------------------------------------------
+
+    def _on_sync_request(self, sender: str, request: codec.SyncRequest, now: float) -> None:
+        if request.to != self.robot_id:
+            return
+        self._outbound.pop(sender, None)
+        self._outbound[sender] = _Outbound(cursor=dict(request.vector), started=now)
+        while len(self._outbound) > self._max_peers:
+            self._outbound.popitem(last=False)
+        self.stats.syncs_served += 1
+
+    def _serve(self, now: float) -> None:
+        budget = self._chunks_per_tick
+        for peer in list(self._outbound):
+            while budget > 0 and peer in self._outbound:
+                session = self._outbound[peer]
+                body, last = self._build_chunk(peer, session.cursor)
+                budget -= 1
+                if body is not None and self._send(codec.SYNC_CHUNK, body):
+                    self.stats.chunks_sent += 1
+                if last or body is None:
+                    del self._outbound[peer]
+
+    def _build_chunk(self, peer: str, cursor: dict[str, int]) -> tuple[bytes | None, bool]:
+        """The next chunk for ``peer`` (advancing ``cursor``); ``last`` when nothing is left."""
+        mine = self._store.version_vector()
+        pending = sorted(o for o, seq in mine.items() if seq > cursor.get(o, 0))
+        if not pending:
+            return None, True
+        budget = self._config.max_message_bytes - CHUNK_MARGIN
+        ranges: dict[str, tuple[int, int]] = {}
+        observations: list[dict] = []
+        merges: list[dict] = []
+        clusters: dict[str, dict] = {}
+        used = 64
+        complete = True
+        for origin in pending:
+            start = cursor.get(origin, 0)
+            events, exhausted = self._events(origin, start, mine)
+            reached = start
+            for seq, item, cluster_id, encoded in events:
+                extra = len(codec.pack(encoded))
+                if cluster_id is not None and cluster_id not in clusters:
+                    record = self._store.get_cluster(cluster_id)
+                    cluster_body = codec.encode_cluster(record) if record else None
+                    extra += len(codec.pack(cluster_body)) if cluster_body else 0
+                else:
+                    cluster_body = None
+                if used + extra > budget:
+                    if not observations and not merges:
+                        logger.warning("event %s:%d exceeds the message bound; skipped", origin, seq)
+                        reached = seq
+                        continue
+                    complete = False
+                    break
+                used += extra
+                reached = seq
+                (observations if isinstance(item, Observation) else merges).append(encoded)
+                if cluster_body is not None and cluster_id is not None:
+                    clusters[cluster_id] = cluster_body
+            else:
+                if exhausted:
+                    reached = mine[origin]
+                else:
+                    complete = False
+            if reached > start:
+                ranges[origin] = (start, reached)
+                cursor[origin] = reached
+            if not complete:
+                break
+        if not ranges:
+            return None, True
+        last = complete and all(cursor.get(o, 0) >= s for o, s in mine.items())
+        body = codec.encode_chunk_parts(peer, ranges, observations, list(clusters.values()), merges, last)
+        return body, last
+
+    def _events(self, origin: str, start: int, mine: Mapping[str, int]) -> tuple[list[tuple], bool]:
+        """This origin's events after ``start`` in sequence order, and whether that was all."""
+        restricted = {o: (start if o == origin else FAR) for o in mine}
+        obs = sorted(self._store.observations_after(restricted, FETCH_LIMIT), key=lambda p: p[0].seq)
+        merges = sorted(self._store.merges_after(restricted, FETCH_LIMIT), key=lambda m: m.seq)
+        share = self._config.share_images
+        events: list[tuple] = [(o.seq, o, c, codec.encode_observation(o, c, share))
+                               for o, c in obs if o.origin == origin and o.seq > start]
+        events += [(m.seq, m, None, codec.encode_merge(m))
+                   for m in merges if m.origin == origin and m.seq > start]
+        events.sort(key=lambda e: e[0])
+        bounds = ([obs[-1][0].seq] if len(obs) >= FETCH_LIMIT else []) + (
+            [merges[-1].seq] if len(merges) >= FETCH_LIMIT else [])
+        exhausted = not bounds
+        if bounds:  # only the prefix below both truncation points is known complete
+            events = [e for e in events if e[0] <= min(bounds)]
+        return events, exhausted
+
+    # --- receiving a sync -----------------------------------------------------------------
+
+    def _on_chunk(self, chunk: codec.SyncChunk) -> None:
+        if chunk.to != self.robot_id:
+            return
+        mine = self._store.version_vector()
+        usable = {o for o, (start, _) in chunk.ranges.items() if mine.get(o, 0) >= start}
+        self.stats.ranges_skipped += len(chunk.ranges) - len(usable)
+        clusters = {c.cluster_id: c for c in chunk.clusters}
+        groups: dict[str, list[Observation]] = {}
+        for obs, cluster_id in chunk.observations:
+            if obs.origin in usable and not self._store.has_observation(obs.obs_id):
+                groups.setdefault(cluster_id, []).append(obs)
+        for cluster_id, members in groups.items():
+            record = clusters.get(cluster_id)
+            if record is None:
+                self.stats.drop("chunk_without_cluster")
+                continue
+            self._sink.apply_remote(record, members)
+            self.stats.observations_received += len(members)
+        for merge in chunk.merges:
+            if merge.origin in usable:
+                self._sink.apply_remote_merge(merge)
+                self.stats.merges_received += 1
+        for origin in usable:
+            self._sink.note_version(origin, chunk.ranges[origin][1])
+        self.stats.chunks_applied += 1
+
+    # --- queries from a base station ------------------------------------------------------
+
+    def _on_query(self, sender: str, query: codec.Query) -> None:
+        if self._query_handler is None:
+            return
+        results = self._query_handler(query.text, query.k)
+        if not self._config.share_images:
+            results = [{**r, "thumbnail": None} for r in results]
+        answer = codec.Answer(qid=query.qid, to=sender, results=results)
+        self._send(codec.ANSWER, codec.encode_answer(answer))
