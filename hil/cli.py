@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib
 
-HIL_COMMAND_MODULES: tuple[str, ...] = ()
+HIL_COMMAND_MODULES: tuple[str, ...] = ("hil.commands.world",)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
