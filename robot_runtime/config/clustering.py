@@ -1,4 +1,10 @@
-"""``[clustering]``: descriptions -> identities."""
+"""``[clustering]``: descriptions -> identities.
+
+Two modes share one engine (``robot_runtime/clustering/engine.py``): ``paper`` is the published
+rule (cosine between a new track's description and each cluster representative, one threshold);
+``hybrid`` (default) adds slot-wise attribute agreement, cannot-link constraints and a periodic
+consolidation pass. The hybrid defaults come from the sweep recorded in ``docs/clustering.md``.
+"""
 
 from __future__ import annotations
 
@@ -14,8 +20,38 @@ class ClusteringConfig(Section):
         "hybrid", description="'hybrid' (default, TD-SP) or 'paper' (cosine threshold only)"
     )
     threshold: float = Field(
-        0.75, ge=-1, le=1, description="Similarity above which a description joins a cluster"
+        0.75,
+        ge=-1,
+        le=1,
+        description="Paper mode: cosine above which a description joins a cluster",
+    )
+    hybrid_threshold: float = Field(
+        0.55, ge=-5, le=5, description="Hybrid mode: combined score above which a track joins"
+    )
+    attribute_weight: float = Field(
+        1.0, ge=0, le=10, description="Hybrid mode: weight of attribute agreement vs cosine"
+    )
+    conflict_penalty: float = Field(
+        2.0, ge=0, le=20, description="Hybrid: agreement of a conflicting colour slot is -this"
+    )
+    consolidate_threshold: float = Field(
+        0.55, ge=-5, le=5, description="Hybrid: score above which consolidation merges clusters"
     )
     consolidate_every_s: float = Field(
         30.0, ge=0, le=3600, description="Period of the fragment-merging pass (0: off) [s]"
+    )
+    track_break_score: float = Field(
+        -1.0, ge=-10, le=5, description="Hybrid: a track leaves its cluster below this score"
+    )
+    max_clusters: int = Field(
+        20_000, ge=1, le=1_000_000, description="Clusters held in memory (stalest dropped)"
+    )
+    max_tracks: int = Field(
+        4096, ge=16, le=1_000_000, description="Track -> cluster entries remembered"
+    )
+    max_links_per_track: int = Field(
+        256, ge=1, le=100_000, description="Cannot-link partners remembered per track"
+    )
+    recent_descriptions: int = Field(
+        16, ge=1, le=256, description="Member descriptions kept per cluster for summaries"
     )

@@ -1,0 +1,58 @@
+"""Hybrid mode (TD-SP default): embedding cosine plus slot-wise attribute agreement.
+
+``score = cos(description, cluster centroid) + attribute_weight * agreement``, where the centroid
+is the normalized mean of the members' description embeddings (robust to one odd paraphrase,
+unlike the paper's single summary sentence) and ``agreement`` is
+:meth:`robot_runtime.clustering.similarity.AttributeSpace.agreement` (unknown slots neutral, a
+conflicting colour strong evidence against). Cannot-link constraints and consolidation are applied
+by the engine because this policy sets ``constrained`` and ``consolidates``.
+
+Pure: numpy only.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robot_runtime.clustering.index import ClusterIndex
+from robot_runtime.clustering.similarity import AttributeSpace
+from robot_runtime.config.clustering import ClusteringConfig
+
+
+class HybridPolicy:
+    """Cosine to the centroid plus weighted attribute agreement, with constraints."""
+
+    name = "hybrid"
+    constrained = True
+    consolidates = True
+    summary_debounce_s: float | None = None  # use the summary section's debounce
+
+    def __init__(self, config: ClusteringConfig, space: AttributeSpace) -> None:
+        self.threshold = config.hybrid_threshold
+        self.consolidate_threshold = config.consolidate_threshold
+        self.attribute_weight = config.attribute_weight
+        self.track_break_score = config.track_break_score
+        self.space = space
+
+    def scores(
+        self, index: ClusterIndex, rows: np.ndarray, embedding: np.ndarray, attributes: np.ndarray
+    ) -> np.ndarray:
+        """``(len(rows),)`` combined score of one description against the given cluster rows.
+
+        Args:
+            embedding: ``(D,)`` L2-normalized description embedding.
+            attributes: ``(AttributeSpace.dim,)`` encoded description attributes.
+        """
+        cos = index.centroid[rows] @ embedding
+        agree = self.space.agreement(attributes, index.attributes[rows])[0]
+        return cos + self.attribute_weight * agree
+
+    def keeps_track(self, score: float) -> bool:
+        """A track whose new description contradicts its cluster this much leaves it (ID switch)."""
+        return score >= self.track_break_score
+
+    def pairwise(self, index: ClusterIndex, rows: np.ndarray) -> np.ndarray:
+        """``(n, n)`` combined score between clusters (for consolidation)."""
+        cent = index.centroid[rows]
+        attrs = index.attributes[rows]
+        return cent @ cent.T + self.attribute_weight * self.space.agreement(attrs, attrs)

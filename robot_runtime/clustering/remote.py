@@ -1,0 +1,160 @@
+"""Clusters from elsewhere: a peer's cluster (swarm exchange) and the store's records at start.
+
+Helpers of :class:`robot_runtime.clustering.engine.ClusterEngine` (they work on its state); kept
+apart so the engine module stays small. Pure: numpy only.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from robot_runtime.clustering.similarity import add_votes, normalize
+from robot_runtime.clustering.state import ClusterState, TrackKey
+from robot_runtime.types import ClusterRecord, Description, MergeRecord, Observation
+
+if TYPE_CHECKING:
+    from robot_runtime.clustering.engine import Assignment, ClusterEngine
+
+
+def _descriptions(members: Sequence[Observation]) -> list[Description]:
+    return [Description(o.text, o.attributes, o.confidence, source="observation") for o in members]
+
+
+def state_from_record(
+    record: ClusterRecord, members: Sequence[Observation], recent: int
+) -> ClusterState:
+    """A cluster state from a record and (some of) its members.
+
+    Votes and counts come from the record (the store keeps counts for evicted observations); the
+    centroid is the mean of the given members' embeddings, or the summary embedding if none.
+    """
+    summary_embedding = normalize(np.asarray(record.embedding, dtype=np.float32).reshape(-1))
+    if members:
+        centroid_sum = np.sum([normalize(o.embedding) for o in members], axis=0).astype(np.float64)
+        weight = float(len(members))
+    else:
+        centroid_sum = summary_embedding.astype(np.float64)
+        weight = 1.0
+    return ClusterState(
+        cluster_id=record.cluster_id,
+        summary=record.summary,
+        summary_embedding=summary_embedding,
+        votes={k: dict(v) for k, v in record.attribute_votes.items()},
+        centroid_sum=centroid_sum,
+        centroid_weight=weight,
+        member_count=max(record.member_count, len(members)),
+        first_seen=record.first_seen,
+        last_seen=record.last_seen,
+        robots=set(record.robots) | {o.origin for o in members},
+        recent=deque(_descriptions(members), maxlen=recent),
+        revision=record.revision,
+    )
+
+
+def _add_members(
+    engine: ClusterEngine, state: ClusterState, members: Sequence[Observation]
+) -> None:
+    for obs in members:
+        if obs.obs_id in engine._seen:
+            continue
+        engine._seen.add(obs.obs_id)
+        add_votes(state.votes, obs.attributes, obs.confidence)
+        state.centroid_sum = state.centroid_sum + normalize(obs.embedding)
+        state.centroid_weight += 1.0
+        state.member_count += 1
+        state.first_seen = min(state.first_seen, obs.t)
+        state.last_seen = max(state.last_seen, obs.t)
+        state.robots.add(obs.origin)
+        state.recent.append(Description(obs.text, obs.attributes, obs.confidence, "observation"))
+    state.revision += 1
+
+
+def _register_tracks(
+    engine: ClusterEngine, state: ClusterState, members: Sequence[Observation]
+) -> None:
+    by_frame: dict[tuple[str, int], set[int]] = {}
+    for obs in members:
+        key: TrackKey = (obs.origin, obs.track_id)
+        engine._tracks.entry(key).cluster_id = state.cluster_id
+        state.tracks.add(key)
+        by_frame.setdefault((obs.origin, obs.frame), set()).add(obs.track_id)
+    for (origin, _frame), tracks in by_frame.items():
+        for a in tracks:
+            for b in tracks:
+                if a < b:
+                    engine._tracks.link((origin, a), (origin, b))
+    engine._forget_evicted_tracks()
+
+
+def _best_local(
+    engine: ClusterEngine, remote: ClusterState, members: Sequence[Observation]
+) -> tuple[str | None, float | None]:
+    for obs in members:  # a member track already held here links the clusters
+        local = engine._tracks.cluster_of((obs.origin, obs.track_id))
+        if local is not None and engine.resolve(local) in engine._clusters:
+            return engine.resolve(local), None
+    rows = engine._index.live_rows()
+    if rows.size == 0:
+        return None, None
+    embedding = remote.centroid() if engine.policy.name == "hybrid" else remote.summary_embedding
+    scores = engine.policy.scores(engine._index, rows, embedding, engine.space.encode(remote.votes))
+    if engine.policy.constrained:
+        banned: set[str] = set()
+        for obs in members:
+            banned |= engine._tracks.linked_clusters((obs.origin, obs.track_id))
+        for cluster in banned:
+            if cluster in engine._index:
+                scores[np.searchsorted(rows, engine._index.row(cluster))] = -np.inf
+    best = int(np.argmax(scores))
+    if scores[best] >= engine.policy.threshold:
+        return engine._index.ids[int(rows[best])], float(scores[best])
+    return None, None
+
+
+def fold_remote(
+    engine: ClusterEngine, cluster: ClusterRecord, members: Sequence[Observation], now: float
+) -> Assignment:
+    """See :meth:`ClusterEngine.merge_remote`."""
+    from robot_runtime.clustering.engine import Assignment
+
+    known = engine.resolve(cluster.cluster_id)
+    if known in engine._clusters:
+        state = engine._clusters[known]
+        _add_members(engine, state, members)
+        state.robots |= set(cluster.robots)
+        _register_tracks(engine, state, members)
+        engine._dirty.setdefault(known, now)
+        engine._reindex(state)
+        return Assignment(known, False, "known", None, (state.record(),))
+    fresh = [o for o in members if o.obs_id not in engine._seen]
+    remote = state_from_record(cluster, fresh, engine.config.recent_descriptions)
+    for obs in fresh:
+        engine._seen.add(obs.obs_id)
+    local_id, score = _best_local(engine, remote, fresh)
+    merges: tuple[MergeRecord, ...] = ()
+    if local_id is None:
+        if len(engine._clusters) >= engine.config.max_clusters:
+            engine._drop_stalest()
+        engine._clusters[remote.cluster_id] = remote
+        survivor, created, reason = remote, True, "new"
+    else:
+        local = engine._clusters[local_id]
+        if remote.cluster_id < local_id:  # the smaller id survives, on every robot
+            engine._clusters[remote.cluster_id] = remote
+            engine._reindex(remote)
+            merges = (engine._absorb(remote, local, now),)
+            survivor, created = remote, True
+        else:
+            engine._clusters[remote.cluster_id] = remote
+            engine._reindex(remote)
+            merges = (engine._absorb(local, remote, now),)
+            survivor, created = local, False
+        reason = "matched"
+    _register_tracks(engine, survivor, fresh)
+    engine._dirty.setdefault(survivor.cluster_id, now)
+    engine._reindex(survivor)
+    return Assignment(survivor.cluster_id, created, reason, score, (survivor.record(),), merges)

@@ -1,0 +1,177 @@
+"""In-memory cluster state and the track registry of the clustering engine (pure, bounded).
+
+Bounds: each cluster keeps at most ``recent`` member descriptions (for its summary); the track
+registry keeps at most ``max_tracks`` tracks (least recently seen dropped) with at most
+``max_links`` cannot-link partners each.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict, deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from robot_runtime.clustering.similarity import Votes, merge_votes, normalize
+from robot_runtime.types import ClusterRecord, Description
+
+TrackKey = tuple[str, int]  # (origin robot, track id)
+
+
+@dataclass(slots=True)
+class ClusterState:
+    """What the engine knows about one hypothesized person."""
+
+    cluster_id: str
+    summary: str
+    summary_embedding: np.ndarray  # (D,) float32
+    votes: Votes
+    centroid_sum: np.ndarray  # (D,) float64, sum of member embeddings
+    centroid_weight: float
+    member_count: int
+    first_seen: float
+    last_seen: float
+    robots: set[str]
+    recent: deque[Description]
+    revision: int = 0
+    tracks: set[TrackKey] = field(default_factory=set)
+
+    def centroid(self) -> np.ndarray:
+        """``(D,)`` L2-normalized mean member embedding."""
+        return normalize(self.centroid_sum.astype(np.float32))
+
+    def record(self) -> ClusterRecord:
+        return ClusterRecord(
+            cluster_id=self.cluster_id,
+            summary=self.summary,
+            embedding=self.summary_embedding.astype(np.float32),
+            attribute_votes={k: dict(v) for k, v in self.votes.items()},
+            member_count=self.member_count,
+            first_seen=self.first_seen,
+            last_seen=self.last_seen,
+            robots=frozenset(self.robots),
+            revision=self.revision,
+        )
+
+    def absorb(self, other: ClusterState) -> None:
+        """Take over ``other``'s members (votes, centroid, counts, robots, descriptions)."""
+        self.votes = merge_votes(self.votes, other.votes)
+        self.centroid_sum = self.centroid_sum + other.centroid_sum
+        self.centroid_weight += other.centroid_weight
+        self.member_count += other.member_count
+        self.first_seen = min(self.first_seen, other.first_seen)
+        self.last_seen = max(self.last_seen, other.last_seen)
+        self.robots |= other.robots
+        self.recent.extend(other.recent)
+        self.tracks |= other.tracks
+        self.revision += 1
+
+
+@dataclass(slots=True)
+class TrackEntry:
+    cluster_id: str | None
+    links: set[TrackKey] = field(default_factory=set)
+
+
+class TrackRegistry:
+    """Track -> cluster and cannot-link partners, least recently used dropped beyond ``max_tracks``.
+
+    Args:
+        max_tracks: tracks remembered.
+        max_links: cannot-link partners remembered per track.
+    """
+
+    def __init__(self, max_tracks: int, max_links: int = 256) -> None:
+        self.max_tracks = max_tracks
+        self.max_links = max_links
+        self._tracks: OrderedDict[TrackKey, TrackEntry] = OrderedDict()
+        self.on_evict: list[tuple[TrackKey, str]] = []  # (key, cluster) dropped since last drain
+
+    def __len__(self) -> int:
+        return len(self._tracks)
+
+    def entry(self, key: TrackKey) -> TrackEntry:
+        """The entry of ``key`` (created if new), marked most recently used."""
+        entry = self._tracks.get(key)
+        if entry is None:
+            entry = TrackEntry(None)
+            self._tracks[key] = entry
+            self._evict()
+        else:
+            self._tracks.move_to_end(key)
+        return entry
+
+    def get(self, key: TrackKey) -> TrackEntry | None:
+        return self._tracks.get(key)
+
+    def cluster_of(self, key: TrackKey) -> str | None:
+        entry = self._tracks.get(key)
+        return entry.cluster_id if entry else None
+
+    def link(self, a: TrackKey, b: TrackKey) -> None:
+        """Record that ``a`` and ``b`` are different people (seen together)."""
+        if a == b:
+            return
+        for x, y in ((a, b), (b, a)):
+            links = self.entry(x).links
+            if y not in links and len(links) < self.max_links:
+                links.add(y)
+
+    def linked_clusters(self, key: TrackKey) -> set[str]:
+        """Clusters holding a track that cannot be the same person as ``key``."""
+        entry = self._tracks.get(key)
+        if entry is None:
+            return set()
+        out = set()
+        for other in entry.links:
+            cluster = self.cluster_of(other)
+            if cluster is not None:
+                out.add(cluster)
+        return out
+
+    def cluster_links(self) -> set[tuple[str, str]]:
+        """All pairs of clusters (sorted ids) joined by a cannot-link."""
+        out: set[tuple[str, str]] = set()
+        for entry in self._tracks.values():
+            if entry.cluster_id is None:
+                continue
+            for other in entry.links:
+                cluster = self.cluster_of(other)
+                if cluster is not None and cluster != entry.cluster_id:
+                    a, b = sorted((entry.cluster_id, cluster))
+                    out.add((a, b))
+        return out
+
+    def _evict(self) -> None:
+        while len(self._tracks) > self.max_tracks:
+            key, entry = self._tracks.popitem(last=False)
+            for other in entry.links:
+                partner = self._tracks.get(other)
+                if partner is not None:
+                    partner.links.discard(key)
+            if entry.cluster_id is not None:
+                self.on_evict.append((key, entry.cluster_id))
+
+    def drain_evicted(self) -> list[tuple[TrackKey, str]]:
+        out, self.on_evict = self.on_evict, []
+        return out
+
+
+class BoundedSet:
+    """A set remembering at most ``maxlen`` most recently added items."""
+
+    def __init__(self, maxlen: int) -> None:
+        self.maxlen = maxlen
+        self._items: OrderedDict[str, None] = OrderedDict()
+
+    def __contains__(self, item: object) -> bool:
+        return item in self._items
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def add(self, item: str) -> None:
+        self._items[item] = None
+        self._items.move_to_end(item)
+        while len(self._items) > self.maxlen:
+            self._items.popitem(last=False)
