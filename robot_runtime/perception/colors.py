@@ -1,0 +1,137 @@
+"""Colour naming in CIELAB onto the shared vocabulary (``COLOR_RGB``, ``HAIR_RGB``, ``SKIN_RGB``).
+
+Pixels are named one by one and a region's colour is the vote winner, which is robust to shading,
+small occluders and leftover background. Achromatic pixels are decided first, by *relative*
+chroma ``C* / (L* + 10)`` rather than absolute chroma: exposure scales ``L*`` and ``C*`` roughly
+together, so a dim navy (low ``C*``, lower ``L*``) keeps a high ratio and is not called black,
+while a bright white with a slight white-balance tint keeps a low one and is not called beige.
+Achromatic pixels are black / gray / white by ``L*``; chromatic ones take the nearest chromatic
+reference with ``L*`` weighted down (lighting moves ``L*`` more than hue).
+
+Adapter module: uses cv2 for the colour conversion.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Final
+
+import cv2
+import numpy as np
+
+from robot_runtime.attributes import COLOR_RGB, COLORS, HAIR_RGB, SKIN_RGB
+
+ACHROMATIC: Final[tuple[str, ...]] = ("black", "gray", "white")
+#: Relative chroma below which a pixel has no hue.
+ACHROMATIC_RATIO: Final[float] = 0.13
+#: Absolute chroma below which a pixel has no hue whatever its lightness (sensor noise level).
+ACHROMATIC_CHROMA: Final[float] = 8.0
+#: ``L*`` bounds of gray: below is black, above is white.
+BLACK_MAX_L: Final[float] = 30.0
+WHITE_MIN_L: Final[float] = 74.0
+#: Weight of ``L*`` in chromatic distances.
+L_WEIGHT: Final[float] = 0.5
+
+
+def to_lab(bgr: np.ndarray) -> np.ndarray:
+    """BGR uint8 ``(..., 3)`` -> float32 CIELAB ``(..., 3)``, ``L*`` in [0, 100]."""
+    shape = bgr.shape
+    flat = np.ascontiguousarray(bgr.reshape(-1, 1, 3), dtype=np.uint8)
+    lab = cv2.cvtColor(flat.astype(np.float32) * (1.0 / 255.0), cv2.COLOR_BGR2Lab)
+    return lab.reshape(shape).astype(np.float32)
+
+
+def rgb_to_lab(rgb: tuple[int, int, int]) -> np.ndarray:
+    """One sRGB triple -> ``(3,)`` float32 CIELAB."""
+    return to_lab(np.array([[rgb[::-1]]], dtype=np.uint8))[0, 0]
+
+
+def _table(colors: Mapping[str, tuple[int, int, int]]) -> np.ndarray:
+    return np.stack([rgb_to_lab(rgb) for rgb in colors.values()])
+
+
+COLOR_LAB: Final[np.ndarray] = _table(COLOR_RGB)  # (13, 3), rows in COLORS order
+HAIR_NAMES: Final[tuple[str, ...]] = tuple(HAIR_RGB)
+HAIR_LAB: Final[np.ndarray] = _table(HAIR_RGB)
+SKIN_NAMES: Final[tuple[str, ...]] = tuple(SKIN_RGB)
+SKIN_LAB: Final[np.ndarray] = _table(SKIN_RGB)
+_CHROMATIC_IDX: Final[np.ndarray] = np.array([i for i, n in enumerate(COLORS) if n not in ACHROMATIC])
+_BLACK, _GRAY, _WHITE = (COLORS.index(n) for n in ACHROMATIC)
+
+
+def relative_chroma(lab: np.ndarray) -> np.ndarray:
+    """``C* / (L* + 10)`` of ``(N, 3)`` Lab pixels -> ``(N,)``."""
+    return np.hypot(lab[:, 1], lab[:, 2]) / (lab[:, 0] + 10.0)
+
+
+def classify_pixels(lab: np.ndarray) -> np.ndarray:
+    """Name every pixel: ``(N, 3)`` Lab -> ``(N,)`` int indices into ``COLORS``."""
+    lab = lab.reshape(-1, 3)
+    if lab.shape[0] == 0:
+        return np.zeros(0, dtype=np.int64)
+    ref = COLOR_LAB[_CHROMATIC_IDX]
+    diff = lab[:, None, :] - ref[None, :, :]
+    diff[..., 0] *= L_WEIGHT
+    chromatic = _CHROMATIC_IDX[np.argmin(np.einsum("nkc,nkc->nk", diff, diff), axis=1)]
+    light = lab[:, 0]
+    gray_level = np.where(light < BLACK_MAX_L, _BLACK, np.where(light > WHITE_MIN_L, _WHITE, _GRAY))
+    return np.where(_achromatic(lab), gray_level, chromatic)
+
+
+def _achromatic(lab: np.ndarray) -> np.ndarray:
+    chroma = np.hypot(lab[:, 1], lab[:, 2])
+    return (chroma < ACHROMATIC_CHROMA) | (chroma / (lab[:, 0] + 10.0) < ACHROMATIC_RATIO)
+
+
+def vote(labels: np.ndarray, size: int) -> np.ndarray:
+    """Share of each label: ``(N,)`` ints in ``[0, size)`` -> ``(size,)`` floats summing to 1."""
+    counts = np.bincount(labels, minlength=size).astype(np.float64)
+    total = counts.sum()
+    return counts / total if total else counts
+
+
+def name_color(lab: np.ndarray, min_pixels: int = 12) -> tuple[str | None, float]:
+    """The garment colour of a region.
+
+    Args:
+        lab: ``(N, 3)`` Lab pixels of the region (foreground only, ideally).
+        min_pixels: fewer pixels than this give ``(None, 0.0)``: too little to say.
+
+    Returns:
+        ``(name, share)``: the winning name and the share of pixels that voted for it.
+    """
+    lab = lab.reshape(-1, 3)
+    if lab.shape[0] < min_pixels:
+        return None, 0.0
+    shares = vote(classify_pixels(lab), len(COLORS))
+    best = int(np.argmax(shares))
+    return COLORS[best], float(shares[best])
+
+
+def name_hair(lab: np.ndarray, min_pixels: int = 8) -> tuple[str | None, float]:
+    """Hair colour of ``(N, 3)`` Lab pixels (``HAIR_RGB`` names) and the winner's share."""
+    lab = lab.reshape(-1, 3)
+    if lab.shape[0] < min_pixels:
+        return None, 0.0
+    diff = lab[:, None, :] - HAIR_LAB[None, :, :]
+    diff[..., 0] *= 0.7
+    labels = np.argmin(np.einsum("nkc,nkc->nk", diff, diff), axis=1)
+    gray_idx = HAIR_NAMES.index("gray")
+    achromatic = _achromatic(lab)
+    labels = np.where(achromatic & (lab[:, 0] > 45), gray_idx, labels)
+    labels = np.where(achromatic & (lab[:, 0] <= 45), HAIR_NAMES.index("black"), labels)
+    shares = vote(labels, len(HAIR_NAMES))
+    best = int(np.argmax(shares))
+    return HAIR_NAMES[best], float(shares[best])
+
+
+def name_skin(lab_median: np.ndarray) -> str:
+    """Skin tone (``SKIN_RGB`` names) nearest to a ``(3,)`` Lab skin colour."""
+    return SKIN_NAMES[int(np.argmin(((SKIN_LAB - lab_median[None, :]) ** 2).sum(axis=1)))]
+
+
+def skin_like(lab: np.ndarray) -> np.ndarray:
+    """Generic skin test on ``(N, 3)`` Lab: warm hue, moderate chroma -> ``(N,)`` bool."""
+    hue = np.degrees(np.arctan2(lab[:, 2], lab[:, 1]))
+    ratio = relative_chroma(lab)
+    return (hue > 25) & (hue < 80) & (ratio > 0.15) & (ratio < 0.7) & (lab[:, 0] > 22)
