@@ -89,6 +89,12 @@ class LinkSettings:
     telemetry_queue: int = 256
     read_timeout_s: float = 0.02
 
+    @classmethod
+    def from_config(cls, section: Any) -> LinkSettings:
+        """From the ``[base]`` section (any object with these attribute names)."""
+        names = [name for name in cls.__dataclass_fields__ if hasattr(section, name)]
+        return cls(**{name: getattr(section, name) for name in names})
+
 
 class LinkState(enum.StrEnum):
     CONNECTING = "connecting"
