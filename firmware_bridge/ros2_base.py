@@ -109,7 +109,7 @@ class Ros2BaseLink:
             from rclpy.executors import SingleThreadedExecutor
             from sensor_msgs.msg import LaserScan
         except ImportError as error:
-            raise LinkError(f"ros2:// needs rclpy and the ROS 2 message packages: {error}") from None
+            raise LinkError(f"ros2:// needs rclpy and ROS 2 message packages: {error}") from None
         cmd_vel, odom, scan = self._topics
         self._context = rclpy.Context()
         if self._domain_id is None:
