@@ -22,3 +22,13 @@ class StoreConfig(Section):
     embedding_dtype: str = Field(
         "float16", pattern="^(float16|int8)$", description="Stored embedding precision"
     )
+    thumbnails_per_cluster: int = Field(
+        3, ge=0, le=1_000, description="Thumbnails kept per cluster (the best by confidence x area)"
+    )
+    max_merges: int = Field(
+        20_000, ge=1, le=10_000_000, description="Merge records and aliases kept (oldest pruned)"
+    )
+    enforce_every: int = Field(
+        256, ge=1, le=1_000_000,
+        description="Bounds are enforced after this many added observations [observations]",
+    )

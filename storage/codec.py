@@ -1,0 +1,135 @@
+"""Compact encodings of what the store keeps: embeddings, attributes, votes, robot sets.
+
+Pure: standard library and numpy only. Embeddings are stored as little-endian float16 (2 bytes
+per dimension, scale ``None``) or int8 with one float scale per vector (1 byte per dimension,
+``x ~= q * scale``); both are re-normalized to unit length on decode, because quantization
+shortens vectors slightly and the cosine similarity downstream assumes unit norm. Attributes are
+JSON objects holding only the known slots (unknown slots are absent), readable from the
+``sqlite3`` shell with ``json_extract``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+
+from robot_runtime.attributes import PersonAttributes
+
+EMBEDDING_DTYPES: tuple[str, ...] = ("float16", "int8")
+
+
+def encode_embedding(vector: np.ndarray, dtype: str) -> tuple[bytes, float | None]:
+    """Encode a ``(D,)`` float vector.
+
+    Args:
+        vector: ``(D,)`` floats, normally L2-normalized.
+        dtype: ``"float16"`` (scale ``None``) or ``"int8"`` (symmetric, one scale per vector).
+
+    Returns:
+        ``(blob, scale)``: ``2*D`` or ``D`` bytes, and the int8 scale or ``None`` for float16.
+
+    Raises:
+        ValueError: the vector is not 1-D, not finite, or ``dtype`` is unknown.
+    """
+    values = np.asarray(vector, dtype=np.float32)
+    if values.ndim != 1 or values.size == 0:
+        raise ValueError(f"embedding: expected a non-empty (D,) vector, got shape {values.shape}")
+    if not np.all(np.isfinite(values)):
+        raise ValueError("embedding: contains NaN or infinity")
+    if dtype == "float16":
+        return values.astype("<f2").tobytes(), None
+    if dtype == "int8":
+        peak = float(np.max(np.abs(values)))
+        scale = peak / 127.0 if peak > 0 else 1.0
+        quantized = np.clip(np.rint(values / scale), -127, 127).astype(np.int8)
+        return quantized.tobytes(), scale
+    raise ValueError(
+        f"embedding dtype: expected one of {', '.join(EMBEDDING_DTYPES)}, got {dtype!r}"
+    )
+
+
+def decode_embedding(blob: bytes, scale: float | None) -> np.ndarray:
+    """Inverse of :func:`encode_embedding`: a ``(D,)`` float32 unit vector (zeros stay zeros).
+
+    ``scale is None`` means float16, otherwise int8 times ``scale``.
+    """
+    if scale is None:
+        values = np.frombuffer(blob, dtype="<f2").astype(np.float32)
+    else:
+        values = np.frombuffer(blob, dtype=np.int8).astype(np.float32) * np.float32(scale)
+    norm = float(np.linalg.norm(values))
+    return values / norm if norm > 0 else values
+
+
+def decode_embeddings(rows: Iterable[tuple[bytes, float | None]]) -> np.ndarray:
+    """Decode many ``(blob, scale)`` pairs of equal dimension into an ``(N, D)`` float32 array."""
+    vectors = [decode_embedding(blob, scale) for blob, scale in rows]
+    if not vectors:
+        return np.zeros((0, 0), dtype=np.float32)
+    return np.stack(vectors)
+
+
+def encode_attributes(attributes: PersonAttributes) -> str:
+    """Compact JSON of the known slots only (accessories as a sorted list)."""
+    known = {k: v for k, v in attributes.to_dict().items() if v is not None}
+    return json.dumps(known, separators=(",", ":"), sort_keys=True)
+
+
+def decode_attributes(text: str) -> PersonAttributes:
+    """Inverse of :func:`encode_attributes`; raises ``ValueError`` on junk."""
+    data = json.loads(text)
+    if not isinstance(data, dict):
+        raise ValueError(f"attributes: expected a JSON object, got {type(data).__name__}")
+    return PersonAttributes.from_dict(data)
+
+
+def encode_votes(votes: Mapping[str, Mapping[str, float]]) -> str:
+    """JSON of ``{attribute key: {value: weight}}``."""
+    clean = {str(k): {str(v): float(w) for v, w in inner.items()} for k, inner in votes.items()}
+    return json.dumps(clean, separators=(",", ":"), sort_keys=True)
+
+
+def decode_votes(text: str) -> dict[str, dict[str, float]]:
+    """Inverse of :func:`encode_votes`."""
+    data = json.loads(text)
+    if not isinstance(data, dict):
+        raise ValueError("attribute_votes: expected a JSON object")
+    return {str(k): {str(v): float(w) for v, w in inner.items()} for k, inner in data.items()}
+
+
+def add_votes(
+    a: Mapping[str, Mapping[str, float]], b: Mapping[str, Mapping[str, float]]
+) -> dict[str, dict[str, float]]:
+    """Slot-wise sum of two vote tables (used when two clusters merge)."""
+    out = {k: dict(v) for k, v in a.items()}
+    for key, inner in b.items():
+        slot = out.setdefault(key, {})
+        for value, weight in inner.items():
+            slot[value] = slot.get(value, 0.0) + float(weight)
+    return out
+
+
+def votes_from_attributes(
+    attributes: PersonAttributes, weight: float = 1.0
+) -> dict[str, dict[str, float]]:
+    """One observation's attributes as a vote table (for a cluster the store has to create)."""
+    votes: dict[str, dict[str, float]] = {}
+    for key, value in attributes.known().items():
+        values = sorted(value) if isinstance(value, frozenset) else [value]
+        votes[key] = {v: weight for v in values}
+    return votes
+
+
+def encode_robots(robots: Iterable[str]) -> str:
+    """Sorted JSON list of robot ids."""
+    return json.dumps(sorted(set(robots)), separators=(",", ":"))
+
+
+def decode_robots(text: str) -> frozenset[str]:
+    """Inverse of :func:`encode_robots`."""
+    data = json.loads(text)
+    if not isinstance(data, list):
+        raise ValueError("robots: expected a JSON list")
+    return frozenset(str(r) for r in data)

@@ -1,0 +1,287 @@
+"""Read side of the cluster store: :class:`StoreReader`, shared by the writer and by readers.
+
+``StoreReader.open_readonly(path)`` (also reachable as ``Store.open_readonly``) opens the file
+with ``file:...?mode=ro``, for the query server and ``tdsp query --db FILE``: in WAL mode it sees
+the last committed state and never blocks the writer (perception), nor is blocked by it. Every
+SQLite failure surfaces as :class:`~robot_runtime.errors.StoreError`.
+"""
+
+from __future__ import annotations
+
+import logging
+import sqlite3
+import threading
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from pathlib import Path
+from urllib.parse import quote
+
+from robot_runtime.errors import StoreError
+from robot_runtime.types import ClusterRecord, MergeRecord, Observation
+from storage import codec
+from storage.migrations import LATEST_VERSION, current_version
+
+logger = logging.getLogger(__name__)
+
+_OBS_COLUMNS = (
+    "obs_id, origin, seq, track_id, t, frame, x1, y1, x2, y2, text, attributes, embedding, "
+    "embedding_scale, confidence, thumbnail, cluster_id"
+)
+_CLUSTER_COLUMNS = (
+    "cluster_id, summary, embedding, embedding_scale, attribute_votes, member_count, "
+    "first_seen, last_seen, robots, revision"
+)
+_BUSY_TIMEOUT_MS = 5_000
+
+
+def row_to_observation(row: tuple) -> Observation:
+    """Build an :class:`Observation` from a row of ``_OBS_COLUMNS`` (cluster id excluded)."""
+    return Observation(
+        obs_id=row[0],
+        origin=row[1],
+        seq=int(row[2]),
+        track_id=int(row[3]),
+        t=float(row[4]),
+        frame=int(row[5]),
+        box=(float(row[6]), float(row[7]), float(row[8]), float(row[9])),
+        text=row[10],
+        attributes=codec.decode_attributes(row[11]),
+        embedding=codec.decode_embedding(row[12], row[13]),
+        confidence=float(row[14]),
+        thumbnail=row[15],
+    )
+
+
+def row_to_cluster(row: tuple) -> ClusterRecord:
+    """Build a :class:`ClusterRecord` from a row of ``_CLUSTER_COLUMNS``."""
+    return ClusterRecord(
+        cluster_id=row[0],
+        summary=row[1],
+        embedding=codec.decode_embedding(row[2], row[3]),
+        attribute_votes=codec.decode_votes(row[4]),
+        member_count=int(row[5]),
+        first_seen=float(row[6]),
+        last_seen=float(row[7]),
+        robots=codec.decode_robots(row[8]),
+        revision=int(row[9]),
+    )
+
+
+class StoreReader:
+    """Read methods of the store over one SQLite connection (thread-safe through a lock)."""
+
+    def __init__(self, conn: sqlite3.Connection, path: Path) -> None:
+        self._conn = conn
+        self._path = path
+        self._lock = threading.RLock()
+
+    @classmethod
+    def open_readonly(cls, path: str | Path) -> StoreReader:
+        """Open a store read-only (``mode=ro``); never writes, never blocks the writer.
+
+        Raises:
+            StoreError: missing, corrupt or foreign file, or a schema newer than supported.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise StoreError(f"{path}: no such store file")
+        uri = f"file:{quote(str(path.resolve()))}?mode=ro"
+        try:
+            conn = sqlite3.connect(uri, uri=True, check_same_thread=False, isolation_level=None)
+            conn.execute(f"PRAGMA busy_timeout = {_BUSY_TIMEOUT_MS}")
+            version = current_version(conn)
+        except sqlite3.Error as error:
+            raise StoreError(f"{path}: cannot open store read-only: {error}") from None
+        if version == 0:
+            conn.close()
+            raise StoreError(f"{path}: not a TD-SP store (empty, no schema)")
+        if version > LATEST_VERSION:
+            conn.close()
+            raise StoreError(
+                f"{path}: store schema version {version} is newer than supported ({LATEST_VERSION})"
+            )
+        return StoreReader(conn, path)  # never the writer subclass
+
+    @property
+    def path(self) -> Path:
+        """The store file."""
+        return self._path
+
+    def close(self) -> None:
+        """Close the connection (idempotent)."""
+        with self._lock:
+            try:
+                self._conn.close()
+            except sqlite3.Error as error:  # closing must not raise past the caller
+                logger.warning("closing %s: %s", self._path, error)
+
+    def __enter__(self) -> StoreReader:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @contextmanager
+    def _sql(self, what: str) -> Iterator[sqlite3.Connection]:
+        """Hold the lock and turn SQLite failures into :class:`StoreError` naming ``what``."""
+        with self._lock:
+            try:
+                yield self._conn
+            except sqlite3.Error as error:
+                raise StoreError(f"{self._path}: {what} failed: {error}") from None
+            except ValueError as error:  # a row that does not decode: corrupt content
+                raise StoreError(f"{self._path}: {what}: corrupt row: {error}") from None
+
+    # ---- clusters -----------------------------------------------------------------------
+
+    def resolve(self, cluster_id: str) -> str:
+        """The live cluster ``cluster_id`` now means (follows merges; itself if none)."""
+        with self._sql("resolve") as conn:
+            row = conn.execute(
+                "SELECT cluster_id FROM cluster_aliases WHERE alias = ?", (cluster_id,)
+            ).fetchone()
+        return row[0] if row else cluster_id
+
+    def get_cluster(self, cluster_id: str) -> ClusterRecord | None:
+        """The record of ``cluster_id`` or of the cluster it merged into; ``None`` if unknown."""
+        target = self.resolve(cluster_id)
+        with self._sql("get_cluster") as conn:
+            row = conn.execute(
+                f"SELECT {_CLUSTER_COLUMNS} FROM clusters WHERE cluster_id = ?", (target,)
+            ).fetchone()
+            return row_to_cluster(row) if row else None
+
+    def clusters(self) -> list[ClusterRecord]:
+        """Every live (not absorbed, not evicted) cluster, most recently seen first."""
+        with self._sql("clusters") as conn:
+            rows = conn.execute(
+                f"SELECT {_CLUSTER_COLUMNS} FROM clusters ORDER BY last_seen DESC, cluster_id"
+            ).fetchall()
+            return [row_to_cluster(row) for row in rows]
+
+    def members(self, cluster_id: str, limit: int | None = None) -> list[Observation]:
+        """Kept observations of a cluster (after merges), newest first; at most ``limit``."""
+        target = self.resolve(cluster_id)
+        with self._sql("members") as conn:
+            rows = conn.execute(
+                f"SELECT {_OBS_COLUMNS} FROM observations WHERE cluster_id = ? "
+                "ORDER BY t DESC, seq DESC LIMIT ?",
+                (target, -1 if limit is None else max(0, int(limit))),
+            ).fetchall()
+            return [row_to_observation(row) for row in rows]
+
+    def thumbnail(self, cluster_id: str) -> bytes | None:
+        """Best JPEG of a cluster: the kept thumbnail with the highest confidence x box area."""
+        target = self.resolve(cluster_id)
+        with self._sql("thumbnail") as conn:
+            row = conn.execute(
+                "SELECT thumbnail FROM observations WHERE cluster_id = ? AND thumbnail IS NOT NULL "
+                "ORDER BY confidence * (x2 - x1) * (y2 - y1) DESC, t DESC LIMIT 1",
+                (target,),
+            ).fetchone()
+        return row[0] if row else None
+
+    # ---- observations and exchange -----------------------------------------------------
+
+    def has_observation(self, obs_id: str) -> bool:
+        """True when the observation is kept (evicted observations are no longer held)."""
+        with self._sql("has_observation") as conn:
+            row = conn.execute("SELECT 1 FROM observations WHERE obs_id = ?", (obs_id,)).fetchone()
+        return row is not None
+
+    def version_vector(self) -> dict[str, int]:
+        """Origin robot -> highest event seq ever stored from it (observations and merges).
+
+        Evicted observations still count: a peer must not send them again.
+        """
+        with self._sql("version_vector") as conn:
+            rows = conn.execute("SELECT origin, max_seq FROM origins").fetchall()
+        return {origin: int(seq) for origin, seq in rows}
+
+    def observations_after(
+        self, vector: Mapping[str, int], limit: int
+    ) -> list[tuple[Observation, str]]:
+        """Kept observations with ``seq > vector[origin]`` (all of an origin missing from it).
+
+        Returns ``(observation, current cluster id)`` pairs, by origin then seq, at most ``limit``.
+        """
+        out: list[tuple[Observation, str]] = []
+        with self._sql("observations_after") as conn:
+            origins = [r[0] for r in conn.execute("SELECT origin FROM origins ORDER BY origin")]
+            for origin in origins:
+                if len(out) >= limit:
+                    break
+                rows = conn.execute(
+                    f"SELECT {_OBS_COLUMNS} FROM observations WHERE origin = ? AND seq > ? "
+                    "ORDER BY seq LIMIT ?",
+                    (origin, int(vector.get(origin, 0)), limit - len(out)),
+                ).fetchall()
+                out.extend((row_to_observation(row), row[16]) for row in rows)
+        return out
+
+    def merges_after(self, vector: Mapping[str, int], limit: int) -> list[MergeRecord]:
+        """Merge records with ``seq > vector[origin]``, by origin then seq, at most ``limit``."""
+        out: list[MergeRecord] = []
+        with self._sql("merges_after") as conn:
+            origins = [
+                r[0] for r in conn.execute("SELECT DISTINCT origin FROM merges ORDER BY origin")
+            ]
+            for origin in origins:
+                if len(out) >= limit:
+                    break
+                rows = conn.execute(
+                    "SELECT absorbed, into_cluster, t, origin, seq FROM merges "
+                    "WHERE origin = ? AND seq > ? ORDER BY seq LIMIT ?",
+                    (origin, int(vector.get(origin, 0)), limit - len(out)),
+                ).fetchall()
+                out.extend(
+                    MergeRecord(absorbed=a, into=b, t=float(t), origin=o, seq=int(s))
+                    for a, b, t, o, s in rows
+                )
+        return out
+
+    # ---- size ----------------------------------------------------------------------------
+
+    def used_bytes(self) -> int:
+        """Bytes of database pages in use (file pages minus free pages)."""
+        with self._sql("used_bytes") as conn:
+            pages = conn.execute("PRAGMA page_count").fetchone()[0]
+            free = conn.execute("PRAGMA freelist_count").fetchone()[0]
+            size = conn.execute("PRAGMA page_size").fetchone()[0]
+        return int((pages - free) * size)
+
+    def stats(self) -> dict[str, int]:
+        """Counts and sizes: observations, clusters, merges, aliases, bytes, file_bytes,
+        thumbnail_bytes, thumbnails, members (sum of member counts, including evicted)."""
+        with self._sql("stats") as conn:
+            clusters, kept, thumbs, thumb_bytes, members = conn.execute(
+                "SELECT count(*), ifnull(sum(kept_count), 0), ifnull(sum(thumbnail_count), 0), "
+                "ifnull(sum(thumbnail_bytes), 0), ifnull(sum(member_count), 0) FROM clusters"
+            ).fetchone()
+            merges = conn.execute("SELECT count(*) FROM merges").fetchone()[0]
+            aliases = conn.execute("SELECT count(*) FROM cluster_aliases").fetchone()[0]
+        used = self.used_bytes()
+        wal = self._path.with_name(self._path.name + "-wal")
+        file_bytes = self._path.stat().st_size + (wal.stat().st_size if wal.exists() else 0)
+        return {
+            "observations": int(kept),
+            "clusters": int(clusters),
+            "merges": int(merges),
+            "aliases": int(aliases),
+            "members": int(members),
+            "thumbnails": int(thumbs),
+            "thumbnail_bytes": int(thumb_bytes),
+            "bytes": used,
+            "file_bytes": int(file_bytes),
+        }
+
+    def integrity_errors(self) -> list[str]:
+        """``PRAGMA integrity_check`` and foreign-key check problems (empty when healthy).
+
+        Reads the whole file: for tests and maintenance, not for the hot path.
+        """
+        with self._sql("integrity check") as conn:
+            rows = [r[0] for r in conn.execute("PRAGMA integrity_check").fetchall()]
+            problems = [] if rows == ["ok"] else rows
+            problems += [f"foreign key: {r}" for r in conn.execute("PRAGMA foreign_key_check")]
+        return problems
