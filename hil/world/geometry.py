@@ -32,9 +32,56 @@ class StaticGeometry:
         self.boxes = np.array(
             [[o.x - o.size_x / 2, o.y - o.size_y / 2, o.x + o.size_x / 2, o.y + o.size_y / 2]
              for o in boxes], dtype=np.float64).reshape(-1, 4)
+        self._box_centre = (self.boxes[:, :2] + self.boxes[:, 2:]) / 2
+        self._box_half = (self.boxes[:, 2:] - self.boxes[:, :2]) / 2
         # (K, 3): x, y, radius
         self.cylinders = np.array([[o.x, o.y, o.size_x / 2] for o in cylinders],
                                   dtype=np.float64).reshape(-1, 3)
+        # All obstacles as bounding boxes (O, 2) + a cylinder flag, for sparse contact queries.
+        self._centre = np.concatenate([self._box_centre, self.cylinders[:, :2]])
+        self._half = np.concatenate([self._box_half, np.repeat(self.cylinders[:, 2:], 2, axis=1)])
+        self._is_cyl = np.concatenate([np.zeros(len(self.boxes), bool),
+                                       np.ones(len(self.cylinders), bool)])
+
+    def contacts(self, points: np.ndarray, reach: np.ndarray | float,
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Sparse point/obstacle pairs closer than ``reach`` to the obstacle's bounding box.
+
+        Cheaper than :meth:`obstacle_vectors` when few points are near obstacles.
+
+        Args:
+            points: ``(N, 2)`` positions [m].
+            reach: ``(N,)`` or scalar search distance [m].
+
+        Returns:
+            ``(P,)`` point indices, ``(P,)`` obstacle indices, ``(P,)`` signed distances (negative
+            inside) and ``(P, 2)`` unit normals pointing from the obstacle towards the point.
+        """
+        reach = np.broadcast_to(np.asarray(reach, dtype=np.float64), points.shape[:1])
+        offset = points[:, None, :] - self._centre[None, :, :]
+        gap = np.abs(offset) - self._half[None, :, :] - reach[:, None, None]
+        point_index, obstacle_index = np.nonzero((gap < 0).all(axis=2))
+        d = offset[point_index, obstacle_index]  # (P, 2)
+        half = self._half[obstacle_index]
+        q = np.abs(d) - half
+        q_out = np.maximum(q, 0.0)
+        outside = np.hypot(q_out[:, 0], q_out[:, 1])
+        sign = np.where(d >= 0, 1.0, -1.0)
+        x_face = q[:, 0] >= q[:, 1]
+        inside_normal = np.column_stack([np.where(x_face, sign[:, 0], 0.0),
+                                         np.where(x_face, 0.0, sign[:, 1])])
+        is_out = outside > 1e-12
+        box_normal = np.where(is_out[:, None],
+                              sign * q_out / np.where(is_out, outside, 1.0)[:, None], inside_normal)
+        box_dist = np.where(is_out, outside, np.maximum(q[:, 0], q[:, 1]))
+        centre = np.hypot(d[:, 0], d[:, 1])
+        away = centre > 1e-12
+        cyl_normal = np.where(away[:, None], d / np.where(away, centre, 1.0)[:, None],
+                              np.array([1.0, 0.0]))
+        cyl = self._is_cyl[obstacle_index]
+        dist = np.where(cyl, centre - half[:, 0], box_dist)
+        normal = np.where(cyl[:, None], cyl_normal, box_normal)
+        return point_index, obstacle_index, dist, normal
 
     def obstacle_vectors(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per point and obstacle, the signed distance and the outward unit normal.
@@ -47,30 +94,34 @@ class StaticGeometry:
             from the obstacle towards the point.
         """
         n = points.shape[0]
-        dists, normals = [np.empty((n, 0))], [np.empty((n, 0, 2))]
+        dists, normals = [], []
         if len(self.boxes):
-            lo, hi = self.boxes[None, :, :2], self.boxes[None, :, 2:]
-            p = points[:, None, :]
-            closest = np.clip(p, lo, hi)
-            diff = p - closest
-            outside = np.hypot(diff[..., 0], diff[..., 1])
-            # inside: nearest face
-            to_faces = np.concatenate([p - lo, hi - p], axis=2)  # (N, M, 4): left, bottom, right, top
-            face = np.argmin(to_faces, axis=2)
-            depth_in = np.take_along_axis(to_faces, face[..., None], axis=2)[..., 0]
-            face_normals = np.array([[-1.0, 0.0], [0.0, -1.0], [1.0, 0.0], [0.0, 1.0]])
-            inside = outside <= 1e-12
-            safe = np.where(outside > 1e-12, outside, 1.0)
-            normal = np.where(inside[..., None], face_normals[face], diff / safe[..., None])
-            dists.append(np.where(inside, -depth_in, outside))
+            q_signed = points[:, None, :] - self._box_centre[None, :, :]  # (N, M, 2)
+            q = np.abs(q_signed) - self._box_half[None, :, :]
+            q_out = np.maximum(q, 0.0)
+            outside = np.hypot(q_out[..., 0], q_out[..., 1])
+            sign = np.where(q_signed >= 0, 1.0, -1.0)
+            x_face = q[..., 0] >= q[..., 1]
+            inside_normal = np.stack([np.where(x_face, sign[..., 0], 0.0),
+                                      np.where(x_face, 0.0, sign[..., 1])], axis=-1)
+            is_out = outside > 1e-12
+            normal = np.where(is_out[..., None],
+                              sign * q_out / np.where(is_out, outside, 1.0)[..., None],
+                              inside_normal)
+            dists.append(np.where(is_out, outside, np.maximum(q[..., 0], q[..., 1])))
             normals.append(normal)
         if len(self.cylinders):
             diff = points[:, None, :] - self.cylinders[None, :, :2]
             centre = np.hypot(diff[..., 0], diff[..., 1])
-            safe = np.where(centre > 1e-12, centre, 1.0)
-            normal = np.where(centre[..., None] > 1e-12, diff / safe[..., None], [1.0, 0.0])
+            away = centre > 1e-12
+            normal = np.where(away[..., None], diff / np.where(away, centre, 1.0)[..., None],
+                              np.array([1.0, 0.0]))
             dists.append(centre - self.cylinders[None, :, 2])
             normals.append(normal)
+        if not dists:
+            return np.empty((n, 0)), np.empty((n, 0, 2))
+        if len(dists) == 1:
+            return dists[0], normals[0]
         return np.concatenate(dists, axis=1), np.concatenate(normals, axis=1)
 
     def wall_distances(self, points: np.ndarray) -> np.ndarray:
@@ -98,12 +149,13 @@ class StaticGeometry:
         """
         out = points.copy()
         hit = np.zeros(points.shape[0], dtype=bool)
-        dist, normal = self.obstacle_vectors(out)
-        if dist.shape[1]:
-            depth = radii[:, None] - dist
+        if len(self._centre):
+            index, _, dist, normal = self.contacts(out, radii)
+            depth = radii[index] - dist
             touching = depth > 0
-            out += (np.where(touching, depth, 0.0)[..., None] * normal).sum(axis=1)
-            hit |= touching.any(axis=1)
+            if touching.any():
+                np.add.at(out, index[touching], depth[touching, None] * normal[touching])
+                hit[index[touching]] = True
         low = radii
         clipped = np.stack([np.clip(out[:, 0], low, self.width - low),
                             np.clip(out[:, 1], low, self.depth - low)], axis=1)

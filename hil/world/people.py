@@ -97,19 +97,23 @@ class Crowd:
         diff = self.pos[:, None, :] - bodies[None, :, :]  # (N, N+R, 2)
         dist = np.hypot(diff[..., 0], diff[..., 1])
         np.fill_diagonal(dist[:, :n], np.inf)
-        unit = diff / np.maximum(dist, 1e-6)[..., None]
-        cos_ahead = -(unit * direction[:, None, :]).sum(axis=2)
+        inv = 1.0 / np.maximum(dist, 1e-6)
+        cos_ahead = -(diff[..., 0] * direction[:, 0:1] + diff[..., 1] * direction[:, 1:2]) * inv
         weight = ANISOTROPY + (1 - ANISOTROPY) * (1 + cos_ahead) / 2
-        magnitude = AGENT_PUSH_MPS2 * np.exp((self.radius[:, None] + radii[None, :] - dist)
-                                             / AGENT_RANGE_M)
-        magnitude = np.where(dist < INTERACTION_M, magnitude * weight, 0.0)
-        force = (magnitude[..., None] * unit).sum(axis=1)
-        obstacle_dist, normal = self.geometry.obstacle_vectors(self.pos)
+        gap = np.minimum(dist, INTERACTION_M) - self.radius[:, None] - radii[None, :]
+        magnitude = AGENT_PUSH_MPS2 * np.exp(-gap / AGENT_RANGE_M) * (dist < INTERACTION_M)
+        scale = magnitude * weight * inv
+        force = np.column_stack([(scale * diff[..., 0]).sum(axis=1),
+                                 (scale * diff[..., 1]).sum(axis=1)])
+        index, _, d, normal = self.geometry.contacts(self.pos, 1.0)
+        near = d < 1.0
+        if near.any():
+            push = WALL_PUSH_MPS2 * np.exp((self.radius[index[near]] - d[near]) / WALL_RANGE_M)
+            np.add.at(force, index[near], push[:, None] * normal[near])
         walls = self.geometry.wall_distances(self.pos)
-        for d, nrm in ((obstacle_dist, normal), (walls, np.broadcast_to(_WALL_NORMALS, (n, 4, 2)))):
-            push = WALL_PUSH_MPS2 * np.exp((self.radius[:, None] - d) / WALL_RANGE_M)
-            push = np.where(d < 1.0, push, 0.0)
-            force += (push[..., None] * nrm).sum(axis=1)
+        push = np.where(walls < 1.0, WALL_PUSH_MPS2 * np.exp((self.radius[:, None] - walls)
+                                                             / WALL_RANGE_M), 0.0)
+        force += push @ _WALL_NORMALS
         return force
 
     def _update_goals(self, dt: float) -> np.ndarray:

@@ -165,15 +165,26 @@ class World:
         radius = np.concatenate([self.crowd.radius, self.fleet.radius])
         if pos.shape[0] == 0:
             return
+        reach = radius[:, None] + radius[None, :]
+        reach2 = reach * reach
+        np.fill_diagonal(reach2, -1.0)  # a body never collides with itself
         for _ in range(COLLISION_PASSES):
-            diff = pos[:, None, :] - pos[None, :, :]
-            dist = np.hypot(diff[..., 0], diff[..., 1])
-            np.fill_diagonal(dist, np.inf)
-            overlap = np.maximum(radius[:, None] + radius[None, :] - dist, 0.0)
-            if overlap.any():
-                unit = diff / np.maximum(dist, 1e-9)[..., None]
-                pos = pos + 0.5 * (overlap[..., None] * unit).sum(axis=1)
-            pos, _ = self.geometry.push_out(pos, radius)
+            dx = pos[:, 0:1] - pos[:, 0]
+            dy = pos[:, 1:2] - pos[:, 1]
+            i, j = np.nonzero(dx * dx + dy * dy < reach2)
+            if i.size:
+                gap = np.column_stack([dx[i, j], dy[i, j]])
+                dist = np.hypot(gap[:, 0], gap[:, 1])
+                coincident = dist < 1e-9  # exactly on top of each other: split along x by id
+                gap[coincident] = np.column_stack([np.where(i < j, 1e-9, -1e-9)[coincident],
+                                                   np.zeros(int(coincident.sum()))])
+                dist = np.maximum(dist, 1e-9)
+                push = 0.5 * (reach[i, j] - dist) / dist
+                pos = pos.copy()
+                np.add.at(pos, i, push[:, None] * gap)
+            pos, hit = self.geometry.push_out(pos, radius)
+            if not (i.size or hit.any()):
+                break
         self.crowd.pos = pos[:n]
         self.fleet.pose[:, :2] = pos[n:]
 
