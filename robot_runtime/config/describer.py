@@ -20,6 +20,11 @@ class OpenAIBackendConfig(Section):
     timeout_s: float = Field(10.0, gt=0, le=300, description="Per-request timeout [s]")
     concurrency: int = Field(1, ge=1, le=16, description="Requests in flight")
     max_tokens: int = Field(96, ge=8, le=4096, description="Reply length cap [tokens]")
+    jpeg_quality: int = Field(85, ge=30, le=100, description="JPEG quality of the sent crop")
+    max_image_side: int = Field(
+        448, ge=32, le=2048, description="Crops are downscaled to fit this side before sending [px]"
+    )
+    temperature: float = Field(0.0, ge=0.0, le=2.0, description="Sampling temperature")
     prompt: str = Field(
         "Describe this person's visible appearance in one sentence: presentation, hair, upper "
         "garment type and colour, lower garment type and colour, shoes, accessories.",

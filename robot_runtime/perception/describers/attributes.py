@@ -45,6 +45,7 @@ ARMS: Final = ((0.3, 0.5, 0.0, 0.3), (0.3, 0.5, 0.7, 1.0))
 THIGHS: Final = (0.54, 0.7, 0.3, 0.7)
 SHINS: Final = (0.76, 0.9, 0.25, 0.75)
 FEET: Final = (0.93, 1.0, 0.2, 0.8)
+FLAT_L_STD: Final[float] = 3.0  # a crop with less L* spread than this shows nothing
 STRIPE_MIN_AMPLITUDE: Final[float] = 9.0  # L* peak-to-peak of a striped torso profile
 
 
@@ -199,6 +200,8 @@ class AttributeDescriber:
         if crop.shape[0] < MIN_CROP_HEIGHT or crop.shape[1] < 4:
             return PersonAttributes(), 0.0
         prepared = _prepare(crop)
+        if float(prepared.lab[..., 0].std()) < FLAT_L_STD:
+            return PersonAttributes(), 0.0  # a flat patch: no person to describe
         striped = _striped(prepared)
         upper_color, upper_share = _upper_color(prepared, striped)
         lower_color, lower_share = colors.name_color(prepared.region(THIGHS))

@@ -1,0 +1,40 @@
+"""Describers: a BGR person crop -> sentence, attributes, confidence (the ``Describer`` port).
+
+Backends are chosen by name from :data:`DESCRIBERS`; :func:`build_describer` builds one from the
+``[describer]`` section alone.
+"""
+
+from __future__ import annotations
+
+from robot_runtime.config.describer import DescriberConfig
+from robot_runtime.errors import ConfigError
+from robot_runtime.perception.describers.attributes import AttributeDescriber
+from robot_runtime.perception.describers.openai import OpenAIDescriber
+from robot_runtime.ports import Describer
+
+#: Describer backends by configuration name.
+DESCRIBERS: dict[str, type[AttributeDescriber] | type[OpenAIDescriber]] = {
+    "attributes": AttributeDescriber,
+    "openai": OpenAIDescriber,
+}
+
+
+def build_describer(config: DescriberConfig) -> Describer:
+    """The describer named by ``config.name``, phrased as ``config.phrasing``/``config.seed``.
+
+    The ``openai`` describer's fallback is an attribute describer with the same phrasing.
+
+    Raises:
+        ConfigError: ``config.name`` is not in :data:`DESCRIBERS`.
+    """
+    if config.name not in DESCRIBERS:
+        raise ConfigError(
+            f"describer.name: expected one of {', '.join(DESCRIBERS)}, got {config.name!r}"
+        )
+    attributes = AttributeDescriber(phrasing=config.phrasing, seed=config.seed)
+    if config.name == "openai":
+        return OpenAIDescriber(config.openai, fallback=attributes)
+    return attributes
+
+
+__all__ = ["DESCRIBERS", "AttributeDescriber", "OpenAIDescriber", "build_describer"]
