@@ -16,3 +16,12 @@ class QueryConfig(Section):
     )
     client_timeout_s: float = Field(5.0, gt=0, le=300, description="Idle client dropped after [s]")
     max_clients: int = Field(8, ge=1, le=256, description="Concurrent clients")
+    attribute_weight: float = Field(
+        2.0, ge=0, le=20, description="Weight of attribute agreement against cosine in ranking"
+    )
+    refresh_s: float = Field(
+        1.0,
+        ge=0,
+        le=600,
+        description="Cluster snapshot reloaded from the store at most this often [s]",
+    )

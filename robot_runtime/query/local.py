@@ -1,0 +1,46 @@
+"""A query engine over a store file in this process (``tdsp query --db FILE``).
+
+Loads the sentence embedder (``[embedder]`` of ``--config``, else its defaults) and the text
+parser; used where no daemon is running, e.g. on a store copied off a robot.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from robot_runtime.config import DaemonConfig, EmbedderConfig, load_config
+from robot_runtime.errors import ModelError
+from robot_runtime.ports import Embedder
+from robot_runtime.query.engine import ClusterSource, QueryEngine
+
+
+def load_embedder(config: EmbedderConfig) -> Embedder:
+    """The project's MiniLM embedder for ``config``."""
+    try:
+        module = importlib.import_module("robot_runtime.perception.embedder")
+    except ImportError as error:
+        raise ModelError(f"sentence embedder unavailable: {error}") from None
+    build = getattr(module, "build_embedder", None)
+    if build is not None:
+        return build(config)  # type: ignore[no-any-return]
+    for name in ("MiniLMEmbedder", "OnnxEmbedder", "SentenceEmbedder"):
+        cls = getattr(module, name, None)
+        if cls is not None:
+            return cls(config)  # type: ignore[no-any-return]
+    raise ModelError("robot_runtime.perception.embedder exposes no embedder")
+
+
+def local_engine(source: ClusterSource, config_path: str | None = None) -> QueryEngine:
+    """A :class:`QueryEngine` over ``source`` with the configured embedder and parser."""
+    from robot_runtime.perception.textparse import parse_attributes
+
+    config = load_config(config_path) if config_path else DaemonConfig()
+    embedder = load_embedder(config.embedder)
+    return QueryEngine(
+        source,
+        embed=lambda texts: embedder.embed(texts),
+        parse=parse_attributes,
+        attribute_weight=config.query.attribute_weight,
+        conflict_penalty=config.clustering.conflict_penalty,
+        refresh_s=config.query.refresh_s,
+    )
