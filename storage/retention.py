@@ -39,7 +39,10 @@ def used_bytes(conn: sqlite3.Connection) -> int:
 
 
 def apply_bounds(
-    conn: sqlite3.Connection, config: StoreConfig, transaction: Transaction, pressure: bool
+    conn: sqlite3.Connection,
+    config: StoreConfig,
+    transaction: Transaction,
+    protect: frozenset[str] = frozenset(),
 ) -> EvictionReport:
     """Trim over-full clusters, drop surplus thumbnails, evict clusters, prune merge history."""
     before = used_bytes(conn)
@@ -48,7 +51,7 @@ def apply_bounds(
     with transaction("drop thumbnails") as tx:
         thumbs = _drop_thumbnails(tx, config.thumbnails_per_cluster)
     with transaction("evict clusters") as tx:
-        evicted = _evict_clusters(tx, config, pressure)
+        evicted = _evict_clusters(tx, config, protect)
     with transaction("prune merges") as tx:
         pruned = _prune_merges(tx, config.max_merges)
     pages = conn.execute("PRAGMA page_count").fetchone()[0]
@@ -110,11 +113,11 @@ def _drop_thumbnails(conn: sqlite3.Connection, keep: int) -> int:
     return dropped
 
 
-def _evict_clusters(conn: sqlite3.Connection, config: StoreConfig, pressure: bool) -> int:
+def _evict_clusters(conn: sqlite3.Connection, config: StoreConfig, protect: frozenset[str]) -> int:
     """Evict whole clusters, stalest small ones first, when over the cluster or byte bound."""
     count = conn.execute("SELECT count(*) FROM clusters").fetchone()[0]
     used = used_bytes(conn)
-    over_bytes = pressure or used > config.max_db_bytes
+    over_bytes = used > config.max_db_bytes
     if count <= config.max_clusters and not over_bytes:
         return 0
     rows = conn.execute(
@@ -123,13 +126,17 @@ def _evict_clusters(conn: sqlite3.Connection, config: StoreConfig, pressure: boo
     usage = [ClusterUsage(r[0], float(r[1]), int(r[2]), int(r[3])) for r in rows]
     bytes_to_free = 0
     if over_bytes:
-        target = int(min(config.max_db_bytes, used) * LOW_WATER)
+        target = int(config.max_db_bytes * LOW_WATER)
         total_kept = sum(u.kept_bytes for u in usage)
         # page bytes -> the policy's kept-bytes estimate (indexes and page slack included)
         bytes_to_free = int(max(0, used - target) * total_kept / max(1, used))
     now = max((u.last_seen for u in usage), default=0.0)
     doomed = plan_cluster_eviction(
-        usage, max_clusters=config.max_clusters, bytes_to_free=bytes_to_free, now=now
+        usage,
+        max_clusters=config.max_clusters,
+        bytes_to_free=bytes_to_free,
+        now=now,
+        protect=protect,
     )
     conn.executemany("DELETE FROM cluster_aliases WHERE cluster_id = ?", [(c,) for c in doomed])
     conn.executemany("DELETE FROM clusters WHERE cluster_id = ?", [(c,) for c in doomed])

@@ -18,7 +18,7 @@ from __future__ import annotations
 import logging
 import math
 import sqlite3
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TypeVar
@@ -204,14 +204,24 @@ class Store(StoreReader):
                     raise kind(f"{self._path}: {what} failed: {error}") from None
                 raise
 
-    def _write(self, what: str, body: Callable[[sqlite3.Connection], T]) -> T:
-        """Run ``body`` in a transaction; when the store is full, evict and retry once."""
+    def _write(
+        self,
+        what: str,
+        body: Callable[[sqlite3.Connection], T],
+        protect: frozenset[str] = frozenset(),
+    ) -> T:
+        """Run ``body`` in a transaction; when the store is full, enforce bounds and retry once.
+
+        The retry only helps when the store hit its own page cap (``1.5 * max_db_bytes``): then
+        enforcement evicts down to the low-water mark, sparing ``protect`` (the clusters being
+        written). A disk that is full below the store's bound raises :class:`StoreFullError`.
+        """
         try:
             with self._transaction(what) as conn:
                 return body(conn)
         except StoreFullError:
-            logger.warning("%s: store full during %s, evicting and retrying", self._path, what)
-            self.enforce_bounds(pressure=True)
+            logger.warning("%s: store full during %s, enforcing bounds, retrying", self._path, what)
+            self.enforce_bounds(protect={self.resolve(c) for c in protect})
             with self._transaction(what) as conn:
                 return body(conn)
 
@@ -269,7 +279,11 @@ class Store(StoreReader):
         self.thumbnails_refused += sum(
             1 for obs, row in prepared if obs.thumbnail and row[16] is None
         )
-        self._write("add_observations", lambda conn: self._insert(conn, prepared))
+        self._write(
+            "add_observations",
+            lambda conn: self._insert(conn, prepared),
+            protect=frozenset(cid for _, cid in items),
+        )
         self._since_enforce += len(items)
         if self._since_enforce >= self._config.enforce_every:
             self.enforce_bounds()
@@ -404,16 +418,17 @@ class Store(StoreReader):
 
     # ---- bounds ------------------------------------------------------------------------------
 
-    def enforce_bounds(self, pressure: bool = False) -> EvictionReport:
+    def enforce_bounds(self, protect: Iterable[str] = ()) -> EvictionReport:
         """Apply the retention policy now (also runs every ``enforce_every`` observations).
 
-        Args:
-            pressure: the store just hit its hard page cap: evict down to the low-water mark
-                even if the used bytes look within bounds.
+        Trims clusters over ``max_observations_per_cluster`` to a diverse subset, keeps the
+        best ``thumbnails_per_cluster`` thumbnails, evicts clusters (stalest small first) while
+        over ``max_clusters`` or ``max_db_bytes`` (down to 85 % of it), prunes merge history
+        beyond ``max_merges``. Clusters in ``protect`` are never evicted.
         """
         self._since_enforce = 0
         with self._lock:
             try:
-                return apply_bounds(self._conn, self._config, self._transaction, pressure)
+                return apply_bounds(self._conn, self._config, self._transaction, frozenset(protect))
             except sqlite3.Error as error:
                 raise StoreError(f"{self._path}: enforce_bounds failed: {error}") from None

@@ -1,0 +1,301 @@
+"""The SQLite cluster store: records round-trip, merges resolve, exchange support, bounds."""
+
+from __future__ import annotations
+
+import sqlite3
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robot_runtime.config.store import StoreConfig
+from robot_runtime.errors import InputError
+from robot_runtime.types import MergeRecord
+from storage import codec
+from storage.migrations import LATEST_VERSION
+from storage.store import Store
+from tests.support.store_factory import make_cluster, make_observation, unit
+
+
+@pytest.fixture
+def store(tmp_path: Path) -> Store:
+    opened = Store.open(tmp_path / "s.sqlite", StoreConfig(), "r1")
+    yield opened
+    opened.close()
+
+
+def test_observation_round_trip(store: Store) -> None:
+    obs = make_observation(store.next_seq(), thumbnail=b"\xff\xd8jpeg")
+    store.add_observation(obs, "r1:c1")
+    (back,) = store.members("r1:c1")
+    assert (back.obs_id, back.origin, back.seq, back.track_id, back.frame) == (
+        obs.obs_id,
+        obs.origin,
+        obs.seq,
+        obs.track_id,
+        obs.frame,
+    )
+    assert back.box == obs.box and back.text == obs.text and back.attributes == obs.attributes
+    assert back.thumbnail == obs.thumbnail
+    assert float(back.embedding @ obs.embedding) > 0.9999
+    assert store.has_observation(obs.obs_id) and not store.has_observation("r1:999")
+
+
+@pytest.mark.parametrize("dtype", ["float16", "int8"])
+def test_embedding_codec_is_compact_and_close(dtype: str) -> None:
+    vector = unit(np.random.default_rng(3))
+    blob, scale = codec.encode_embedding(vector, dtype)
+    assert len(blob) == vector.size * (2 if dtype == "float16" else 1)
+    back = codec.decode_embedding(blob, scale)
+    assert float(back @ vector) > (0.9999 if dtype == "float16" else 0.999)
+    assert abs(float(np.linalg.norm(back)) - 1.0) < 1e-5
+
+
+@pytest.mark.parametrize("bad", [np.zeros((2, 3)), np.array([np.nan, 1.0]), np.array([])])
+def test_bad_embeddings_are_input_errors(store: Store, bad: np.ndarray) -> None:
+    obs = make_observation(1, embedding=bad)
+    with pytest.raises(InputError, match="embedding"):
+        store.add_observation(obs, "r1:c1")
+    assert store.stats()["observations"] == 0
+
+
+def test_unknown_cluster_is_created_then_replaced(store: Store) -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        store.add_observation(make_observation(store.next_seq(), rng=rng), "r1:c1")
+    provisional = store.get_cluster("r1:c1")
+    assert provisional is not None and provisional.member_count == 3
+    assert provisional.first_seen == 1.0 and provisional.last_seen == 3.0
+    assert provisional.robots == frozenset({"r1"})
+    record = make_cluster("r1:c1", rng=rng, t=3.0, members=3)
+    store.put_cluster(record)
+    stored = store.get_cluster("r1:c1")
+    assert stored is not None and stored.summary == record.summary
+    assert stored.revision > provisional.revision
+    assert len(store.members("r1:c1")) == 3  # members untouched by put_cluster
+
+
+def test_put_cluster_revision_increases(store: Store) -> None:
+    rng = np.random.default_rng(0)
+    store.put_cluster(make_cluster("r1:c1", rng=rng))
+    first = store.get_cluster("r1:c1")
+    store.put_cluster(make_cluster("r1:c1", rng=rng))
+    second = store.get_cluster("r1:c1")
+    assert first is not None and second is not None and second.revision == first.revision + 1
+    assert [c.cluster_id for c in store.clusters()] == ["r1:c1"]
+
+
+def test_duplicate_observation_is_ignored(store: Store) -> None:
+    obs = make_observation(store.next_seq())
+    store.add_observations([(obs, "r1:c1"), (obs, "r1:c1")])
+    store.add_observation(obs, "r1:c1")
+    assert store.stats()["observations"] == 1
+    assert store.get_cluster("r1:c1").member_count == 1
+
+
+def test_merge_moves_members_and_redirects(store: Store) -> None:
+    rng = np.random.default_rng(0)
+    store.add_observations([(make_observation(store.next_seq(), rng=rng), "r1:c1")])
+    store.add_observations(
+        [(make_observation(store.next_seq(), rng=rng, origin="r1"), "r1:c2") for _ in range(2)]
+    )
+    store.add_observation(make_observation(1, origin="r2", rng=rng), "r1:c2")
+    store.record_merge(MergeRecord("r1:c2", "r1:c1", 9.0, "r1", store.next_seq()))
+    merged = store.get_cluster("r1:c2")
+    assert merged is not None and merged.cluster_id == "r1:c1"
+    assert merged.member_count == 4 and merged.robots == frozenset({"r1", "r2"})
+    assert [c.cluster_id for c in store.clusters()] == ["r1:c1"]
+    # anything later addressed to the absorbed id lands in the absorber
+    store.add_observation(make_observation(store.next_seq(), rng=rng), "r1:c2")
+    ids = [o.obs_id for o in store.members("r1:c1")]
+    assert len(ids) == 5 and [o.obs_id for o in store.members("r1:c2")] == ids
+    store.put_cluster(make_cluster("r1:c2", rng=rng))  # stale record of a merged cluster
+    assert [c.cluster_id for c in store.clusters()] == ["r1:c1"]
+
+
+def test_merge_chains_resolve_and_repeat_idempotently(store: Store) -> None:
+    rng = np.random.default_rng(0)
+    for i in range(1, 5):
+        store.add_observation(make_observation(store.next_seq(), rng=rng), f"r1:c{i}")
+    merges = [
+        MergeRecord("r1:c1", "r1:c2", 1.0, "r1", store.next_seq()),
+        MergeRecord("r1:c2", "r1:c3", 2.0, "r1", store.next_seq()),
+        MergeRecord("r1:c3", "r1:c4", 3.0, "r1", store.next_seq()),
+    ]
+    for merge in merges + merges:  # every record twice
+        store.record_merge(merge)
+    assert {store.resolve(f"r1:c{i}") for i in range(1, 5)} == {"r1:c4"}
+    assert store.get_cluster("r1:c1").member_count == 4
+    assert store.stats()["merges"] == 3 and store.stats()["observations"] == 4
+
+
+def test_conflicting_merges_converge_in_any_order(tmp_path: Path) -> None:
+    # robot r1 merged b into a, robot r2 merged b into c: both orders end in the same clusters
+    records = [MergeRecord("x:b", "x:a", 1.0, "r1", 1), MergeRecord("x:b", "x:c", 1.0, "r2", 1)]
+    outcomes = []
+    for name, order in (("one", records), ("two", records[::-1])):
+        store = Store.open(tmp_path / f"{name}.sqlite", StoreConfig(), "r9")
+        rng = np.random.default_rng(0)
+        for seq, cid in enumerate(("x:a", "x:b", "x:c"), start=1):
+            store.add_observation(make_observation(seq, origin="x", rng=rng), cid)
+        for merge in order:
+            store.record_merge(merge)
+        outcomes.append(({store.resolve(c) for c in ("x:a", "x:b", "x:c")}, store.stats()))
+        store.close()
+    assert outcomes[0][0] == outcomes[1][0] == {"x:a"}
+    assert outcomes[0][1]["observations"] == outcomes[1][1]["observations"] == 3
+
+
+def test_merge_into_unknown_cluster_takes_over_the_record(store: Store) -> None:
+    store.add_observation(make_observation(store.next_seq()), "r1:c1")
+    store.record_merge(MergeRecord("r1:c1", "r2:c7", 5.0, "r2", 3))
+    record = store.get_cluster("r1:c1")
+    assert record is not None and record.cluster_id == "r2:c7" and record.member_count == 1
+    with pytest.raises(InputError):
+        store.record_merge(MergeRecord("r1:c1", "r1:c1", 5.0, "r1", store.next_seq()))
+
+
+def test_version_vector_and_deltas(store: Store) -> None:
+    rng = np.random.default_rng(0)
+    mine = [make_observation(store.next_seq(), rng=rng) for _ in range(5)]
+    theirs = [make_observation(s, origin="r2", rng=rng) for s in (1, 2, 3)]
+    store.add_observations([(o, "r1:c1") for o in mine] + [(o, "r2:c1") for o in theirs])
+    store.record_merge(MergeRecord("r2:c1", "r1:c1", 9.0, "r1", store.next_seq()))
+    assert store.version_vector() == {"r1": 6, "r2": 3}
+    delta = store.observations_after({"r1": 3, "r2": 3}, limit=100)
+    assert [o.obs_id for o, _ in delta] == ["r1:4", "r1:5"]
+    assert {cid for _, cid in delta} == {"r1:c1"}
+    assert [o.obs_id for o, _ in store.observations_after({}, limit=4)] == [
+        "r1:1",
+        "r1:2",
+        "r1:3",
+        "r1:4",
+    ]
+    assert [m.seq for m in store.merges_after({"r1": 5}, 10)] == [6]
+    assert store.merges_after({"r1": 6}, 10) == []
+
+
+def test_sequence_survives_reopen(tmp_path: Path) -> None:
+    path = tmp_path / "s.sqlite"
+    store = Store.open(path, StoreConfig(), "r1")
+    for _ in range(3):
+        store.add_observation(make_observation(store.next_seq()), "r1:c1")
+    store.next_seq()  # handed out but never stored
+    store.close()
+    again = Store.open(path, StoreConfig(), "r1")
+    assert again.next_seq() >= 4
+    again.close()
+
+
+def test_schema_is_migrated_and_recorded(store: Store) -> None:
+    conn = sqlite3.connect(store.path)
+    versions = [r[0] for r in conn.execute("SELECT version FROM schema_migrations")]
+    assert versions == list(range(1, LATEST_VERSION + 1))
+    assert conn.execute("PRAGMA user_version").fetchone()[0] == LATEST_VERSION
+    assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    conn.close()
+
+
+def test_readonly_reader_sees_commits_and_cannot_write(store: Store) -> None:
+    reader = Store.open_readonly(store.path)
+    assert reader.stats()["observations"] == 0
+    store.add_observation(make_observation(store.next_seq()), "r1:c1")
+    assert reader.stats()["observations"] == 1 and reader.get_cluster("r1:c1") is not None
+    with pytest.raises(sqlite3.OperationalError, match="readonly"):
+        reader._conn.execute("DELETE FROM observations")
+    assert not hasattr(reader, "add_observation")
+    reader.close()
+
+
+def test_reader_never_blocks_the_writer(store: Store) -> None:
+    # a reader holding an open read transaction while the writer keeps committing
+    reader = Store.open_readonly(store.path)
+    reader._conn.execute("BEGIN")
+    reader._conn.execute("SELECT count(*) FROM observations").fetchone()
+    errors: list[BaseException] = []
+
+    def write() -> None:
+        try:
+            for _ in range(50):
+                store.add_observation(make_observation(store.next_seq()), "r1:c1")
+        except BaseException as error:  # surfaced below
+            errors.append(error)
+
+    writer = threading.Thread(target=write)
+    writer.start()
+    writer.join(timeout=30)
+    assert not writer.is_alive() and errors == []
+    reader._conn.execute("COMMIT")
+    assert reader.stats()["observations"] == 50
+    reader.close()
+
+
+def test_thumbnail_is_the_best_and_bounded(tmp_path: Path) -> None:
+    config = StoreConfig(max_thumbnail_bytes=100, thumbnails_per_cluster=2)
+    store = Store.open(tmp_path / "s.sqlite", config, "r1")
+    rng = np.random.default_rng(0)
+    for conf, thumb in ((0.5, b"a" * 50), (0.9, b"b" * 50), (0.7, b"c" * 50), (1.0, b"d" * 500)):
+        store.add_observation(
+            make_observation(store.next_seq(), rng=rng, confidence=conf, thumbnail=thumb), "r1:c1"
+        )
+    assert store.thumbnail("r1:c1") == b"b" * 50  # the 500-byte one was refused
+    assert store.thumbnails_refused == 1
+    report = store.enforce_bounds()
+    assert report.thumbnails_dropped == 1
+    assert store.stats()["thumbnails"] == 2 and store.thumbnail("r1:c1") == b"b" * 50
+    assert store.thumbnail("r1:nope") is None
+    store.close()
+
+
+def test_over_full_cluster_keeps_a_diverse_subset_and_its_count(tmp_path: Path) -> None:
+    config = StoreConfig(max_observations_per_cluster=4, enforce_every=1000)
+    store = Store.open(tmp_path / "s.sqlite", config, "r1")
+    rng = np.random.default_rng(0)
+    # 3 distinct views repeated: a diverse subset of 4 keeps all 3 of them
+    views = [unit(rng, 384) for _ in range(3)]
+    items = [
+        (make_observation(store.next_seq(), embedding=views[i % 3], rng=rng), "r1:c1")
+        for i in range(30)
+    ]
+    store.add_observations(items)
+    report = store.enforce_bounds()
+    kept = store.members("r1:c1")
+    assert report.observations_trimmed == 26 and len(kept) == 4
+    assert store.get_cluster("r1:c1").member_count == 30
+    matched = {int(np.argmax([float(o.embedding @ v) for v in views])) for o in kept}
+    assert matched == {0, 1, 2}
+    assert max(o.seq for o in kept) == 30  # the newest view is kept
+    store.close()
+
+
+def test_too_many_clusters_evicts_the_stalest_small(tmp_path: Path) -> None:
+    config = StoreConfig(max_clusters=3, enforce_every=1000)
+    store = Store.open(tmp_path / "s.sqlite", config, "r1")
+    rng = np.random.default_rng(0)
+    plan = {
+        "r1:old-big": (1.0, 20),
+        "r1:old-small": (2.0, 1),
+        "r1:new": (50.0, 1),
+        "r1:mid": (30.0, 1),
+        "r1:newest": (60.0, 2),
+    }
+    for cid, (t, n) in plan.items():
+        for _ in range(n):
+            store.add_observation(make_observation(store.next_seq(), rng=rng, t=t), cid)
+    report = store.enforce_bounds()
+    assert report.clusters_evicted == 2
+    assert {c.cluster_id for c in store.clusters()} == {"r1:old-big", "r1:new", "r1:newest"}
+    assert store.members("r1:old-small") == []
+    assert store.integrity_errors() == []
+    store.close()
+
+
+def test_merge_history_is_bounded(tmp_path: Path) -> None:
+    store = Store.open(tmp_path / "s.sqlite", StoreConfig(max_merges=3), "r1")
+    for i in range(1, 8):
+        store.record_merge(MergeRecord(f"r2:c{i}", "r2:c0", float(i), "r2", i))
+    store.enforce_bounds()
+    assert store.stats()["merges"] == 3 and store.stats()["aliases"] == 3
+    assert store.version_vector() == {"r2": 7}
+    store.close()
