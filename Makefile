@@ -36,7 +36,18 @@ $(DATA)/vtest.avi:
 	  find x -name vtest.avi -exec cp {} $(CURDIR)/$(DATA)/vtest.avi \; && rm -rf $$tmp
 	test -s $@
 
-install: $(STAMP) $(DATA)/vtest.avi
+# Debian tools the tests drive as real clients: socat (query socket), systemd-analyze (unit check).
+SYSTOOLS := socat systemd-analyze
+.cache/systools:
+	mkdir -p .cache
+	missing=""; for t in $(SYSTOOLS); do command -v $$t >/dev/null || missing="$$missing $$t"; done; \
+	if [ -n "$$missing" ]; then \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq --no-install-recommends socat systemd; \
+	fi
+	touch $@
+
+install: $(STAMP) $(DATA)/vtest.avi .cache/systools
 
 models: install
 	$(BIN)/tdsp models prepare

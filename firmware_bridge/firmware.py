@@ -150,6 +150,14 @@ class FirmwareCore:
         out += self._periodic(now)
         return bytes(out)
 
+    def publish(self, message: Message) -> bytes:
+        """Wire bytes for a message the firmware sends now, outside its periodic schedule.
+
+        The HIL world uses this to send exactly one ODOMETRY and PROXIMITY per world round (from
+        the simulated robot's sensors), so lock-step runs repeat; returns b"" before a handshake.
+        """
+        return self._frame(message) if self.connected else b""
+
     def unplugged(self, now: float) -> None:
         """The serial line went away (the host is gone): the watchdog will stop the motors."""
         self._splitter.reset()

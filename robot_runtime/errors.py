@@ -37,3 +37,7 @@ class LinkError(TdspError):
 
 class BackendError(TdspError):
     """A remote model backend (VLM/LLM server) failed or answered junk."""
+
+
+class EndOfStream(TdspError):
+    """A finite frame source (a file, a HIL run) has no more frames."""

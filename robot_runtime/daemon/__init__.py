@@ -1,0 +1,1 @@
+"""The robot daemon: one process tying camera, perception, store, base, query and swarm together."""
