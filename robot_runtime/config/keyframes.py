@@ -16,3 +16,13 @@ class KeyframesConfig(Section):
         1.3, ge=1.0, le=10, description="Quality ratio that re-describes before the interval"
     )
     queue_size: int = Field(16, ge=1, le=1024, description="Crops waiting for the describer")
+    edge_margin_px: int = Field(
+        2, ge=0, le=100, description="A box this close to the frame edge is cut off [px]"
+    )
+    max_overlap: float = Field(
+        0.3, ge=0, le=1, description="Largest fraction of a box covered by another person's box"
+    )
+    sharpness_ref: float = Field(
+        60.0, gt=0, le=10000,
+        description="Variance of the Laplacian (64 px tall grey crop) that counts as half sharp",
+    )

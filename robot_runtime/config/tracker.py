@@ -15,7 +15,8 @@ class TrackerConfig(Section):
     new_track: float = Field(0.7, ge=0, le=1, description="Score needed to start a track")
     match: float = Field(0.8, gt=0, le=1, description="Max association cost (1 - IoU) accepted")
     buffer_frames: int = Field(
-        30, ge=1, le=600, description="Lost-track buffer at 30 fps, scaled by the camera fps [frames]"
+        30, ge=1, le=600,
+        description="Lost-track buffer at 30 fps, scaled by the camera fps [frames]",
     )
     max_lost_tracks: int = Field(
         256, ge=1, le=10000, description="Lost tracks kept for re-association; oldest go first"

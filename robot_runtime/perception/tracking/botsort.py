@@ -275,8 +275,8 @@ class Tracker:
         iou_cost = 1.0 - iou_matrix(track_boxes, boxes)
         cost = fuse_score(iou_cost, scores) if fuse else iou_cost
         if features is not None:
-            track_features = [track.feature for track in tracks]
-            if all(f is not None for f in track_features):
+            track_features = [track.feature for track in tracks if track.feature is not None]
+            if len(track_features) == len(tracks):
                 appearance = embedding_cost(np.stack(track_features), features[columns])
                 cost = gate_appearance(
                     iou_cost, cost, appearance, self.config.proximity, self.config.appearance_match

@@ -1,0 +1,142 @@
+"""Camera-motion compensation (CMC) by sparse optical flow: an OpenCV adapter.
+
+A turning robot moves every person in the image by the same global motion; the tracker's
+constant-velocity prediction does not know that. :class:`SparseFlowCMC` estimates the 2x3
+similarity between consecutive frames (BoT-SORT's ``sparseOptFlow`` GMC): Shi-Tomasi corners on a
+downscaled grey frame, capped at ``max_corners`` so the cost is bounded, tracked with pyramidal
+Lucas-Kanade, and a RANSAC fit of a partial affine (rotation, uniform scale, translation).
+Corners inside people boxes are masked out, since people move on their own. The result feeds
+``Tracker.update(..., warp=...)``.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from robot_runtime.config.tracker import TrackerConfig
+from robot_runtime.errors import InputError
+
+logger = logging.getLogger(__name__)
+
+#: Fewer tracked corners than this and the estimate is not trusted (identity is returned).
+MIN_INLIERS = 8
+
+
+@dataclass(slots=True)
+class CMCStats:
+    """Counters since the estimator started."""
+
+    frames: int = 0
+    estimated: int = 0
+    fallbacks: int = 0  # frames where too few corners or no fit gave the identity
+
+
+def identity() -> np.ndarray:
+    """The ``(2, 3)`` affine of a still camera."""
+    return np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+class SparseFlowCMC:
+    """Frame-to-frame camera motion from sparse optical flow.
+
+    Args:
+        max_corners: cap on corners detected per frame (bounds the per-frame cost).
+        downscale: the frame is shrunk by this integer factor before anything else.
+    """
+
+    def __init__(self, max_corners: int = 200, downscale: int = 2) -> None:
+        if max_corners < MIN_INLIERS or downscale < 1:
+            raise InputError(
+                f"CMC: need max_corners >= {MIN_INLIERS} and downscale >= 1, "
+                f"got {max_corners} and {downscale}"
+            )
+        self.max_corners = max_corners
+        self.downscale = downscale
+        self.stats = CMCStats()
+        self._previous: np.ndarray | None = None  # previous downscaled grey frame
+        self._corners: np.ndarray | None = None  # (K, 1, 2) float32 corners of that frame
+
+    @classmethod
+    def from_config(cls, config: TrackerConfig) -> SparseFlowCMC:
+        return cls(config.cmc_max_corners, config.cmc_downscale)
+
+    def estimate(
+        self, image: np.ndarray, people: Sequence[tuple[float, float, float, float]] = ()
+    ) -> np.ndarray:
+        """The affine mapping the previous frame's pixels to this frame's.
+
+        Args:
+            image: ``(H, W, 3)`` BGR uint8 (or ``(H, W)`` grey) frame.
+            people: boxes ``(x1, y1, x2, y2)`` [px] of this frame's people, masked out of the
+                corners kept for the next frame.
+
+        Returns:
+            ``(2, 3)`` float64 affine; the identity on the first frame or when the fit fails.
+        """
+        grey = self._prepare(image)
+        self.stats.frames += 1
+        warp = identity()
+        if self._previous is not None and self._corners is not None and len(self._corners):
+            fitted = self._fit(self._previous, grey, self._corners)
+            if fitted is None:
+                self.stats.fallbacks += 1
+            else:
+                warp = fitted
+                self.stats.estimated += 1
+        self._previous = grey
+        self._corners = self._detect(grey, people)
+        return warp
+
+    def _prepare(self, image: np.ndarray) -> np.ndarray:
+        if not isinstance(image, np.ndarray) or image.ndim not in (2, 3) or image.size == 0:
+            raise InputError(f"CMC: expected an (H, W, 3) or (H, W) image, got {image!r:.80}")
+        grey = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
+        if self.downscale > 1:
+            height, width = grey.shape
+            grey = cv2.resize(
+                grey, (width // self.downscale, height // self.downscale),
+                interpolation=cv2.INTER_AREA,
+            )
+        if self._previous is not None and grey.shape != self._previous.shape:
+            self._previous = None  # the resolution changed: start over
+        return grey
+
+    def _detect(
+        self, grey: np.ndarray, people: Sequence[tuple[float, float, float, float]]
+    ) -> np.ndarray | None:
+        """Corners of the static scene (image border and people boxes masked)."""
+        height, width = grey.shape
+        mask = np.zeros_like(grey)
+        mask[int(0.02 * height):int(0.98 * height), int(0.02 * width):int(0.98 * width)] = 255
+        for x1, y1, x2, y2 in people:
+            left, top = max(0, int(x1 / self.downscale)), max(0, int(y1 / self.downscale))
+            mask[top:int(y2 / self.downscale) + 1, left:int(x2 / self.downscale) + 1] = 0
+        return cv2.goodFeaturesToTrack(
+            grey, maxCorners=self.max_corners, qualityLevel=0.01, minDistance=3,
+            blockSize=3, mask=mask,
+        )
+
+    def _fit(
+        self, previous: np.ndarray, grey: np.ndarray, corners: np.ndarray
+    ) -> np.ndarray | None:
+        moved, status, _ = cv2.calcOpticalFlowPyrLK(
+            previous, grey, corners, None  # type: ignore[call-overload]
+        )
+        if moved is None or status is None:
+            return None
+        good = status.reshape(-1).astype(bool)
+        if int(good.sum()) < MIN_INLIERS:
+            return None
+        affine, inliers = cv2.estimateAffinePartial2D(
+            corners[good], moved[good], method=cv2.RANSAC, ransacReprojThreshold=1.0
+        )
+        if affine is None or inliers is None or int(inliers.sum()) < MIN_INLIERS:
+            return None
+        affine = affine.astype(np.float64)
+        affine[:, 2] *= self.downscale  # translation back to full-resolution pixels
+        return affine

@@ -1,0 +1,203 @@
+"""Key-frame selection: which tracked people get described, from which frame.
+
+Describing every frame is what made the paper's pipeline heavy. :class:`KeyframeSelector` scores
+each confirmed track's view (:func:`view_quality`) and queues a crop for the describer at most
+once per ``interval_s`` per track, sooner when the view is ``better_view`` times better than the
+last described one. A track waiting in the queue keeps only its best view so far. The queue holds
+``queue_size`` crops; when the describer falls behind and the queue is full, the least useful crop
+(lowest quality, queued or new) is dropped and counted. OpenCV computes the sharpness.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import OrderedDict
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from robot_runtime.config.keyframes import KeyframesConfig
+from robot_runtime.types import Box, Frame, TrackedBox
+
+logger = logging.getLogger(__name__)
+
+#: Tracks whose last description is remembered (least recently seen forgotten first).
+MAX_REMEMBERED_TRACKS = 4096
+#: Crops are scaled to this height before measuring sharpness, so the measure is size-free [px].
+SHARPNESS_HEIGHT_PX = 64
+
+
+@dataclass(frozen=True, slots=True)
+class Crop:
+    """A view of one tracked person chosen for description."""
+
+    track_id: int
+    frame: int
+    t: float
+    box: Box
+    image: np.ndarray = field(repr=False)  # (h, w, 3) uint8 BGR, a copy of the frame region
+    quality: float  # in (0, 1], see view_quality
+
+
+@dataclass(slots=True)
+class KeyframeStats:
+    """Counters since the selector started."""
+
+    offered: int = 0  # confirmed track views looked at
+    too_small: int = 0
+    cut_by_edge: int = 0
+    occluded: int = 0
+    queued: int = 0
+    replaced: int = 0  # a waiting crop replaced by a better view of the same track
+    dropped: int = 0  # crops discarded because the queue was full
+    taken: int = 0
+
+
+def overlap_fractions(boxes: np.ndarray) -> np.ndarray:
+    """For each box, the largest fraction of its area covered by any one other box.
+
+    Args:
+        boxes: ``(N, 4)`` boxes ``(x1, y1, x2, y2)`` [px].
+
+    Returns:
+        ``(N,)`` in ``[0, 1]`` (0 for a lone box).
+    """
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    if len(boxes) < 2:
+        return np.zeros(len(boxes))
+    width = np.minimum(boxes[:, None, 2], boxes[None, :, 2]) - np.maximum(boxes[:, None, 0],
+                                                                          boxes[None, :, 0])
+    height = np.minimum(boxes[:, None, 3], boxes[None, :, 3]) - np.maximum(boxes[:, None, 1],
+                                                                           boxes[None, :, 1])
+    inter = np.clip(width, 0, None) * np.clip(height, 0, None)
+    np.fill_diagonal(inter, 0.0)
+    area = np.clip(boxes[:, 2] - boxes[:, 0], 1e-9, None) * np.clip(boxes[:, 3] - boxes[:, 1],
+                                                                    1e-9, None)
+    return np.clip(inter.max(axis=1) / area, 0.0, 1.0)
+
+
+def sharpness(crop: np.ndarray) -> float:
+    """Variance of the Laplacian of the grey crop scaled to 64 px tall (higher is sharper)."""
+    grey = cv2.cvtColor(crop, cv2.COLOR_BGR2GRAY) if crop.ndim == 3 else crop
+    height, width = grey.shape
+    scale = SHARPNESS_HEIGHT_PX / height
+    grey = cv2.resize(grey, (max(1, round(width * scale)), SHARPNESS_HEIGHT_PX),
+                      interpolation=cv2.INTER_AREA)
+    return float(cv2.Laplacian(grey, cv2.CV_64F).var())
+
+
+def view_quality(
+    crop: np.ndarray, height_px: float, score: float, overlap: float, config: KeyframesConfig
+) -> float:
+    """How useful a view is for description, in ``[0, 1]``.
+
+    The product of the detector score, a size term (``height / (2 * min_height_px)``, capped at
+    1: twice the smallest useful height is as good as it gets), a sharpness term
+    (``s / (s + sharpness_ref)``) and the unoccluded fraction ``1 - overlap``.
+    """
+    size = min(1.0, height_px / (2.0 * config.min_height_px))
+    sharp = sharpness(crop)
+    return float(score * size * (sharp / (sharp + config.sharpness_ref)) * (1.0 - overlap))
+
+
+class KeyframeSelector:
+    """Picks the crops worth describing from a stream of tracked frames.
+
+    Args:
+        config: the ``[keyframes]`` section.
+    """
+
+    def __init__(self, config: KeyframesConfig) -> None:
+        self.config = config
+        self.stats = KeyframeStats()
+        # Waiting crops by track id, in queue order; bound: config.queue_size.
+        self._queue: OrderedDict[int, Crop] = OrderedDict()
+        # track id -> (t, quality) of its last crop handed out; bound: MAX_REMEMBERED_TRACKS.
+        self._described: OrderedDict[int, tuple[float, float]] = OrderedDict()
+
+    def __len__(self) -> int:
+        """Crops waiting in the queue."""
+        return len(self._queue)
+
+    def offer(self, frame: Frame, tracks: Sequence[TrackedBox]) -> None:
+        """Consider this frame's confirmed tracks for description.
+
+        Args:
+            frame: the camera frame the track boxes refer to.
+            tracks: the tracker's output for that frame; every box counts as a possible occluder,
+                only ``"confirmed"`` ones are candidates.
+        """
+        if not tracks:
+            return
+        height, width = frame.image.shape[:2]
+        overlaps = overlap_fractions(np.array([track.box for track in tracks]))
+        margin = self.config.edge_margin_px
+        for track, overlap in zip(tracks, overlaps, strict=True):
+            if track.state != "confirmed":
+                continue
+            self.stats.offered += 1
+            x1, y1, x2, y2 = track.box
+            if y2 - y1 < self.config.min_height_px:
+                self.stats.too_small += 1
+            elif x1 < margin or y1 < margin or x2 > width - margin or y2 > height - margin:
+                self.stats.cut_by_edge += 1
+            elif overlap > self.config.max_overlap:
+                self.stats.occluded += 1
+            else:
+                self._consider(frame, track, float(overlap))
+
+    def take(self) -> Crop | None:
+        """The oldest waiting crop (and it counts as described), or ``None``."""
+        if not self._queue:
+            return None
+        _, crop = self._queue.popitem(last=False)
+        self._remember(crop.track_id, crop.t, crop.quality)
+        self.stats.taken += 1
+        return crop
+
+    def _consider(self, frame: Frame, track: TrackedBox, overlap: float) -> None:
+        """Queue, replace or skip one admissible view."""
+        waiting = self._queue.get(track.track_id)
+        last = self._described.get(track.track_id)
+        if track.track_id in self._described:
+            self._described.move_to_end(track.track_id)
+        due = last is None or frame.t - last[0] >= self.config.interval_s
+        ceiling = track.score * (1.0 - overlap)  # quality can be at most this: skip the pixels
+        if waiting is not None and ceiling <= waiting.quality:
+            return
+        if waiting is None and not due and last is not None:
+            if ceiling < self.config.better_view * last[1]:
+                return
+        crop = self._cut(frame, track, overlap)
+        if waiting is not None:
+            if crop.quality > waiting.quality:
+                self._queue[track.track_id] = crop  # keeps its place in the queue
+                self.stats.replaced += 1
+            return
+        if not due and last is not None and crop.quality < self.config.better_view * last[1]:
+            return
+        self._enqueue(crop)
+
+    def _enqueue(self, crop: Crop) -> None:
+        if len(self._queue) >= self.config.queue_size:
+            worst = min(self._queue.values(), key=lambda queued: queued.quality)
+            self.stats.dropped += 1
+            if crop.quality <= worst.quality:
+                return
+            del self._queue[worst.track_id]
+        self._queue[crop.track_id] = crop
+        self.stats.queued += 1
+
+    def _cut(self, frame: Frame, track: TrackedBox, overlap: float) -> Crop:
+        x1, y1, x2, y2 = (int(round(v)) for v in track.box)
+        image = np.ascontiguousarray(frame.image[max(0, y1):y2, max(0, x1):x2])
+        quality = view_quality(image, y2 - y1, track.score, overlap, self.config)
+        return Crop(track.track_id, frame.index, frame.t, track.box, image, quality)
+
+    def _remember(self, track_id: int, t: float, quality: float) -> None:
+        self._described[track_id] = (t, quality)
+        self._described.move_to_end(track_id)
+        while len(self._described) > MAX_REMEMBERED_TRACKS:
+            self._described.popitem(last=False)
