@@ -130,15 +130,17 @@ def _upper_color(crop: _Crop, striped: bool) -> tuple[str | None, float]:
     if not striped or name is None:
         return name, share
     shares = colors.vote(colors.classify_pixels(pixels), len(colors.COLORS))
-    first, second = np.argsort(shares)[::-1][:2]
-    pair = {colors.COLORS[first], colors.COLORS[second]}
-    stripe = "white" if not pair & {"white", "beige"} or pair == {"white", "beige"} else "navy"
-    if "white" in pair and pair - {"white"} and "navy" not in pair:
+    first, second = (colors.COLORS[i] for i in np.argsort(shares)[::-1][:2])
+    pair = {first, second}
+    # Stripes are white, or navy on a white/beige garment: the other colour is the garment's.
+    if pair == {"white", "navy"}:
+        base = first
+    elif "white" in pair:
         base = (pair - {"white"}).pop()
-    elif stripe in pair and len(pair) == 2:
-        base = (pair - {stripe}).pop()
+    elif "navy" in pair and pair & {"beige"}:
+        base = "beige"
     else:
-        base = name
+        base = first
     return base, share
 
 

@@ -1,0 +1,117 @@
+"""The built-in attribute describer on synthetic crops, colour naming, and bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robot_runtime.attributes import COLOR_RGB, COLORS, PersonAttributes
+from robot_runtime.config.describer import DescriberConfig
+from robot_runtime.errors import InputError
+from robot_runtime.perception import colors
+from robot_runtime.perception.describers import AttributeDescriber, build_describer
+from robot_runtime.perception.textparse import parse_attributes
+from tests.support.person_crops import draw_person
+
+PEOPLE = [
+    PersonAttributes(presentation="woman", skin_tone="light", hair_color="brown",
+                     hair_length="long", upper_type="t-shirt", upper_color="green",
+                     upper_pattern="plain", sleeves="short", lower_type="jeans",
+                     lower_color="blue", shoes_color="white"),
+    PersonAttributes(presentation="woman", skin_tone="medium", hair_color="black",
+                     hair_length="long", upper_type="shirt", upper_color="red",
+                     upper_pattern="plain", sleeves="long", lower_type="skirt",
+                     lower_color="black", shoes_color="black"),
+    PersonAttributes(presentation="man", skin_tone="dark", hair_color="black",
+                     hair_length="short", upper_type="sweater", upper_color="black",
+                     upper_pattern="plain", sleeves="long", lower_type="trousers",
+                     lower_color="black", shoes_color="black"),
+    PersonAttributes(presentation="man", skin_tone="light", hair_color="blonde",
+                     hair_length="short", upper_type="t-shirt", upper_color="navy",
+                     upper_pattern="striped", sleeves="short", lower_type="shorts",
+                     lower_color="beige", shoes_color="white"),
+]
+
+
+@pytest.mark.parametrize("name", COLORS)
+@pytest.mark.parametrize("gain", [0.8, 1.0, 1.15])
+def test_vocabulary_colours_name_themselves(name: str, gain: float) -> None:
+    rng = np.random.default_rng(1)
+    rgb = np.clip(np.array(COLOR_RGB[name]) * gain + rng.normal(0, 3, (200, 3)), 0, 255)
+    pixels = rgb[:, ::-1].astype(np.uint8).reshape(-1, 1, 3)
+    assert colors.name_color(colors.to_lab(pixels).reshape(-1, 3))[0] == name
+
+
+@pytest.mark.parametrize(("rgb", "expected"), [
+    ((10, 10, 12), "black"), ((30, 40, 95), "navy"), ((245, 245, 245), "white"),
+    ((220, 200, 160), "beige"), ((150, 150, 152), "gray"), ((120, 75, 45), "brown"),
+])
+def test_achromatic_care(rgb: tuple[int, int, int], expected: str) -> None:
+    pixels = np.array([[rgb[::-1]]] * 20, dtype=np.uint8)
+    assert colors.name_color(colors.to_lab(pixels).reshape(-1, 3))[0] == expected
+
+
+@pytest.mark.parametrize("person", PEOPLE, ids=lambda p: f"{p.upper_color}-{p.lower_type}")
+def test_known_people_are_described(person: PersonAttributes) -> None:
+    crop = draw_person(person, height=150, seed=3)
+    found = AttributeDescriber().analyse(crop)[0]
+    for key in ("upper_color", "lower_color", "sleeves", "hair_color", "upper_pattern"):
+        assert getattr(found, key) == getattr(person, key), key
+    if person.lower_type in ("shorts", "skirt"):
+        assert found.lower_type == person.lower_type
+
+
+def test_accuracy_on_a_synthetic_cast() -> None:
+    from hil.world.appearance import draw_cast
+
+    cast = draw_cast(80, np.random.default_rng(5))
+    describer = AttributeDescriber()
+    hits = {"upper_color": 0, "lower_color": 0, "sleeves": 0}
+    for i, person in enumerate(cast):
+        crop = draw_person(person, height=90 + i % 100, seed=i, gain=0.85 + 0.075 * (i % 5))
+        found = describer.analyse(crop)[0]
+        for key in hits:
+            hits[key] += getattr(found, key) == getattr(person, key)
+    for key, count in hits.items():
+        assert count / len(cast) >= 0.9, (key, count)
+
+
+def test_sentence_matches_the_attributes_and_varies_by_view() -> None:
+    canonical = AttributeDescriber()
+    varied = build_describer(DescriberConfig(phrasing="varied", seed=4))
+    texts = set()
+    for seed in range(6):
+        crop = draw_person(PEOPLE[0], height=140, seed=seed)
+        description = canonical.describe(crop)
+        assert description.source == "attributes"
+        assert parse_attributes(description.text) == description.attributes
+        again = varied.describe(crop)
+        assert again.text == varied.describe(crop.copy()).text  # same view, same words
+        texts.add(again.text)
+        said = parse_attributes(again.text).known()
+        assert all(description.attributes.known()[k] == v for k, v in said.items())
+    assert len(texts) >= 3
+
+
+@pytest.mark.parametrize("crop", [
+    np.zeros((0, 10, 3), np.uint8), np.zeros((50, 20), np.uint8), np.zeros((50, 20, 3), np.float32),
+    "not an image", None,
+])
+def test_bad_crops_are_input_errors(crop: object) -> None:
+    with pytest.raises(InputError):
+        AttributeDescriber().describe(crop)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("crop", [np.full((120, 50, 3), 128, np.uint8),
+                                  np.zeros((10, 4, 3), np.uint8), np.zeros((200, 1, 3), np.uint8)])
+def test_nothing_to_see_stays_unknown(crop: np.ndarray) -> None:
+    description = AttributeDescriber().describe(crop)
+    assert description.attributes == PersonAttributes()
+    assert description.confidence == 0.0
+
+
+def test_confidence_is_lower_for_small_crops() -> None:
+    describer = AttributeDescriber()
+    big = describer.analyse(draw_person(PEOPLE[2], height=200, seed=1))[1]
+    small = describer.analyse(draw_person(PEOPLE[2], height=60, seed=1))[1]
+    assert 0.0 < small < big <= 1.0

@@ -1,0 +1,54 @@
+"""``tdsp describe FILE --box ...``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from robot_runtime.cli import main
+from tests.support.person_crops import draw_person
+from tests.test_describer_attributes import PEOPLE
+
+
+@pytest.fixture
+def scene(tmp_path: Path) -> Path:
+    frame = np.full((300, 400, 3), (176, 186, 190), np.uint8)
+    person = draw_person(PEOPLE[1], height=180, seed=1)
+    frame[60:240, 100 : 100 + person.shape[1]] = person
+    path = tmp_path / "frame.png"
+    cv2.imwrite(str(path), frame)
+    return path
+
+
+def test_describe_json(scene: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["describe", str(scene), "--box", "100,60,181,240", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert set(result) >= {"text", "attributes", "confidence"}
+    assert result["attributes"]["upper_color"] == "red"
+    assert result["attributes"]["lower_type"] == "skirt"
+    assert 0.0 < result["confidence"] <= 1.0
+
+
+@pytest.mark.parametrize("box", ["1,2,3", "a,b,c,d", "50,50,50,80", "500,500,600,600"])
+def test_bad_boxes(scene: Path, box: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["describe", str(scene), "--box", box]) == 1
+    assert "--box" in capsys.readouterr().err
+
+
+def test_bad_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    corrupt = tmp_path / "bad.jpg"
+    corrupt.write_bytes(b"\xff\xd8 not a jpeg")
+    empty = tmp_path / "empty.jpg"
+    empty.write_bytes(b"")
+    for path in (corrupt, empty, tmp_path / "missing.jpg"):
+        assert main(["describe", str(path), "--box", "0,0,10,10"]) == 1
+    assert capsys.readouterr().err.count("tdsp: error:") == 3
+
+
+def test_unknown_describer(scene: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["describe", str(scene), "--box", "100,60,181,240", "--describer", "gpt9"]) == 1
+    assert "--describer" in capsys.readouterr().err
