@@ -1,0 +1,133 @@
+"""Key-frame selection (robot_runtime.perception.keyframes)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from robot_runtime.config.keyframes import KeyframesConfig
+from robot_runtime.perception.keyframes import (
+    MAX_REMEMBERED_TRACKS,
+    KeyframeSelector,
+    overlap_fractions,
+    sharpness,
+)
+from robot_runtime.types import Frame, TrackedBox
+
+WIDTH, HEIGHT = 640, 480
+
+
+def textured_frame(index: int = 0, t: float = 0.0, blur: int = 0) -> Frame:
+    rng = np.random.default_rng(5)
+    image = rng.integers(0, 255, (HEIGHT, WIDTH, 3), dtype=np.uint8)
+    image = cv2.resize(cv2.resize(image, (WIDTH // 4, HEIGHT // 4)), (WIDTH, HEIGHT),
+                       interpolation=cv2.INTER_NEAREST)  # 4 px blocks: strong edges
+    if blur:
+        image = cv2.GaussianBlur(image, (0, 0), blur)
+    return Frame(image, t, index)
+
+
+def track(track_id: int, box: tuple[float, float, float, float], score: float = 0.9,
+          state: str = "confirmed") -> TrackedBox:
+    return TrackedBox(track_id, box, score, state, hits=5, age_frames=5)
+
+
+PERSON = (100.0, 100.0, 160.0, 300.0)  # 200 px tall, well inside the frame
+
+
+def test_a_good_view_is_queued_with_its_pixels() -> None:
+    selector = KeyframeSelector(KeyframesConfig())
+    frame = textured_frame(index=7, t=0.7)
+    selector.offer(frame, [track(3, PERSON)])
+    crop = selector.take()
+    assert crop is not None and (crop.track_id, crop.frame, crop.t) == (3, 7, 0.7)
+    assert crop.image.shape == (200, 60, 3)
+    assert np.array_equal(crop.image, frame.image[100:300, 100:160])
+    assert 0.0 < crop.quality <= 0.9
+    assert selector.take() is None
+    assert (selector.stats.queued, selector.stats.taken) == (1, 1)
+
+
+@pytest.mark.parametrize(
+    ("tracks", "counter"),
+    [
+        ([track(1, (100, 100, 130, 170))], "too_small"),  # 70 px < 80 px
+        ([track(1, (0, 100, 60, 300))], "cut_by_edge"),
+        ([track(1, (100, 300, 160, 480))], "cut_by_edge"),
+        ([track(1, PERSON), track(2, (110, 110, 170, 310))], "occluded"),
+    ],
+)
+def test_poor_views_are_rejected_and_counted(tracks: list[TrackedBox], counter: str) -> None:
+    selector = KeyframeSelector(KeyframesConfig())
+    selector.offer(textured_frame(), tracks)
+    assert len(selector) == 0
+    assert getattr(selector.stats, counter) == len(tracks)
+
+
+def test_only_confirmed_tracks_are_candidates_but_all_occlude() -> None:
+    selector = KeyframeSelector(KeyframesConfig())
+    selector.offer(textured_frame(), [track(1, PERSON), track(2, (105, 100, 165, 300), state="lost")])
+    assert len(selector) == 0 and selector.stats.occluded == 1 and selector.stats.offered == 1
+
+
+def test_a_track_is_described_once_per_interval() -> None:
+    selector = KeyframeSelector(KeyframesConfig(interval_s=2.0))
+    taken = []
+    for k in range(50):  # 5 s at 10 fps, the describer keeps up
+        selector.offer(textured_frame(k, k / 10), [track(1, PERSON)])
+        crop = selector.take()
+        if crop is not None:
+            taken.append(crop.t)
+    assert taken == pytest.approx([0.0, 2.0, 4.0])
+
+
+def test_a_clearly_better_view_is_described_sooner() -> None:
+    selector = KeyframeSelector(KeyframesConfig(interval_s=10.0, better_view=1.3))
+    selector.offer(textured_frame(0, 0.0), [track(1, PERSON, score=0.4)])
+    assert selector.take() is not None
+    selector.offer(textured_frame(1, 0.1), [track(1, PERSON, score=0.45)])  # only a bit better
+    assert selector.take() is None
+    selector.offer(textured_frame(2, 0.2), [track(1, PERSON, score=0.9)])
+    crop = selector.take()
+    assert crop is not None and crop.frame == 2
+
+
+def test_a_waiting_crop_is_replaced_by_a_better_view() -> None:
+    selector = KeyframeSelector(KeyframesConfig())
+    selector.offer(textured_frame(0, 0.0, blur=3), [track(1, PERSON)])
+    selector.offer(textured_frame(1, 0.1), [track(1, PERSON)])
+    selector.offer(textured_frame(2, 0.2, blur=3), [track(1, PERSON)])
+    assert len(selector) == 1 and selector.stats.replaced == 1
+    crop = selector.take()
+    assert crop is not None and crop.frame == 1
+
+
+def test_a_full_queue_drops_the_least_useful_crop_and_counts() -> None:
+    selector = KeyframeSelector(KeyframesConfig(queue_size=3))
+    frame = textured_frame()
+    boxes = [(20 + 120 * i, 100.0, 80 + 120 * i, 300.0) for i in range(5)]
+    scores = [0.5, 0.9, 0.6, 0.3, 0.8]
+    selector.offer(frame, [track(i, box, s) for i, (box, s) in enumerate(zip(boxes, scores))])
+    assert len(selector) == 3
+    assert selector.stats.dropped == 2
+    taken = [selector.take() for _ in range(3)]
+    assert [crop.track_id for crop in taken if crop] == [1, 2, 4]  # queue order, best three
+
+
+def test_sharpness_and_overlap_measures() -> None:
+    frame = textured_frame()
+    crop = frame.image[100:300, 100:160]
+    blurred = cv2.GaussianBlur(crop, (0, 0), 3)
+    assert sharpness(crop) > 3 * sharpness(blurred)
+    fractions = overlap_fractions(np.array([[0, 0, 10, 10], [5, 0, 15, 10], [100, 100, 110, 110]]))
+    assert fractions == pytest.approx([0.5, 0.5, 0.0])
+
+
+def test_remembered_tracks_are_bounded() -> None:
+    selector = KeyframeSelector(KeyframesConfig(interval_s=0.0))
+    frame = textured_frame()
+    for track_id in range(MAX_REMEMBERED_TRACKS + 500):
+        selector.offer(frame, [track(track_id, PERSON)])
+        assert selector.take() is not None
+    assert len(selector._described) == MAX_REMEMBERED_TRACKS
