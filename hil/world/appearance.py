@@ -10,6 +10,7 @@ with ``lower_type="skirt"`` in the same colour (the schema has no "none" lower g
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -87,8 +88,9 @@ def matches_query(attrs: PersonAttributes) -> bool:
 def query_attributes(rng: np.random.Generator) -> list[PersonAttributes]:
     """The three query people, in :data:`QUERY_PEOPLE` order; free slots drawn from ``rng``."""
     base = [random_attributes(rng) for _ in range(3)]
-    green = PersonAttributes(**{**_slots(base[0]), "presentation": "woman", "upper_type": "t-shirt",
-                                "upper_color": "green", "upper_pattern": "plain", "sleeves": "short",
+    green = PersonAttributes(**{**_slots(base[0]), "presentation": "woman",
+                                "upper_type": "t-shirt", "upper_color": "green",
+                                "upper_pattern": "plain", "sleeves": "short",
                                 "lower_type": "jeans", "lower_color": "blue"})
     red = PersonAttributes(**{**_slots(base[1]), "presentation": "woman", "upper_type": "shirt",
                               "upper_color": "red", "upper_pattern": "plain", "lower_type": "skirt",
@@ -101,7 +103,7 @@ def query_attributes(rng: np.random.Generator) -> list[PersonAttributes]:
     return [green, red, black]
 
 
-def _slots(attrs: PersonAttributes) -> dict[str, object]:
+def _slots(attrs: PersonAttributes) -> dict[str, Any]:
     return {key: getattr(attrs, key) for key in attrs.to_dict()}
 
 
@@ -153,7 +155,7 @@ _NAMES = list(COLOR_RGB)
 _LAB = _srgb_to_lab(np.array([COLOR_RGB[n] for n in _NAMES]))
 
 
-def nearest_color_name(rgb: Sequence[int]) -> str:
+def nearest_color_name(rgb: Sequence[int] | np.ndarray) -> str:
     """The garment colour name nearest to ``rgb`` in CIELAB (what a describer would say)."""
     lab = _srgb_to_lab(np.asarray(rgb)[None, :])
     return _NAMES[int(np.argmin(((_LAB - lab) ** 2).sum(axis=1)))]
@@ -180,13 +182,16 @@ def make_appearance(attrs: PersonAttributes, rng: np.random.Generator) -> Appear
     height = float(np.clip(rng.normal(1.65 if woman else 1.77, 0.065), 1.5, 1.95))
     stripe = None
     if attrs.upper_pattern == "striped":
-        stripe = garment_rgb("white" if attrs.upper_color not in ("white", "beige") else "navy", rng)
+        light_garment = attrs.upper_color in ("white", "beige")
+        stripe = garment_rgb("navy" if light_garment else "white", rng)
     accessory = garment_rgb(_choice(rng, {"black": 5, "brown": 2, "navy": 2, "red": 1}), rng)
-    assert attrs.upper_color and attrs.lower_color and attrs.shoes_color  # drawn: never None
-    assert attrs.skin_tone and attrs.hair_color
+    if not (attrs.upper_color and attrs.lower_color and attrs.shoes_color and attrs.skin_tone
+            and attrs.hair_color):
+        raise ValueError(f"ground-truth attributes must be complete, got {attrs}")
     upper = garment_rgb(attrs.upper_color, rng)
+    build = float(rng.uniform(0.85, 1.15)) * (0.93 if woman else 1.0)
     return Appearance(
-        attributes=attrs, height_m=height, build=float(rng.uniform(0.85, 1.15)) * (0.93 if woman else 1.0),
+        attributes=attrs, height_m=height, build=build,
         skin_rgb=_tone(SKIN_RGB[attrs.skin_tone], rng, 10),
         hair_rgb=_tone(HAIR_RGB[attrs.hair_color], rng, 10),
         upper_rgb=upper, stripe_rgb=stripe,

@@ -50,9 +50,10 @@ class Crowd:
         self.pos = positions.astype(np.float64).copy()
         self.vel = np.zeros((n, 2))
         self.radius = np.full(n, walk.radius_m)
-        self.pref_speed = rng.uniform(walk.speed_min_mps, walk.speed_max_mps, size=n)
-        self.heading = rng.uniform(-math.pi, math.pi, size=n)
-        self.gait_phase = rng.uniform(0.0, 2 * math.pi, size=n)
+        self.pref_speed: np.ndarray = np.asarray(
+            rng.uniform(walk.speed_min_mps, walk.speed_max_mps, size=n))
+        self.heading: np.ndarray = np.asarray(rng.uniform(-math.pi, math.pi, size=n))
+        self.gait_phase: np.ndarray = np.asarray(rng.uniform(0.0, 2 * math.pi, size=n))
         self.goal = self.pos.copy()
         self.pause_left = np.zeros(n)
         self.best_dist = np.zeros(n)
@@ -144,7 +145,7 @@ class Crowd:
             return
         walking = self._update_goals(dt)
         to_goal = self.goal - self.pos
-        dist = np.maximum(np.hypot(to_goal[:, 0], to_goal[:, 1]), 1e-6)
+        dist: np.ndarray = np.maximum(np.hypot(to_goal[:, 0], to_goal[:, 1]), 1e-6)
         direction = to_goal / dist[:, None]
         desired = np.where(walking[:, None], direction * self.pref_speed[:, None], 0.0)
         force = self._forces(others, other_radius, direction)

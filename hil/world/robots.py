@@ -98,7 +98,7 @@ class Fleet:
                   noise_rng: np.random.Generator | None = None) -> np.ndarray:
         """Ranges of every robot's ring, from the robot's rim to the first hit [m].
 
-        Beam ``k`` points at ``theta + 2 pi k / n_beams`` (beam 0 straight ahead, counter-clockwise).
+        Beam ``k`` points at ``theta + 2 pi k / n_beams`` (beam 0 ahead, counter-clockwise).
         Ranges are clipped to ``[0, proximity_range_m]``; no hit reads the max range.
 
         Args:

@@ -39,7 +39,7 @@ class ObstacleSpec(Section):
     x: float = Field(12.5, ge=0, le=200, description="Centre, east [m]")
     y: float = Field(12.5, ge=0, le=200, description="Centre, north [m]")
     size_x: float = Field(2.0, gt=0.05, le=50, description="Extent along x, or diameter [m]")
-    size_y: float = Field(2.0, gt=0.05, le=50, description="Extent along y (ignored for pillar) [m]")
+    size_y: float = Field(2.0, gt=0.05, le=50, description="Extent along y (not for pillar) [m]")
     height: float = Field(2.2, gt=0.1, le=10, description="Height [m]")
 
 
@@ -176,15 +176,15 @@ class Scenario(Section):
         return build_obstacles_of(self.venue, self.obstacles)
 
 
-def build_obstacles_of(venue: VenueSpec, obstacles: bool | list[ObstacleSpec]) -> tuple[Obstacle, ...]:
+def build_obstacles_of(venue: VenueSpec,
+                       obstacles: bool | list[ObstacleSpec]) -> tuple[Obstacle, ...]:
     """Obstacles of a scenario: the standard layout, explicit ones, or none."""
     if obstacles is True:
         return venue_layout.standard_layout(venue.width_m, venue.depth_m)
     if obstacles is False:
         return ()
-    return tuple(
-        venue_layout.make_obstacle(o.kind, o.x, o.y, o.size_x, o.size_y, o.height) for o in obstacles
-    )
+    return tuple(venue_layout.make_obstacle(o.kind, o.x, o.y, o.size_x, o.size_y, o.height)
+                 for o in obstacles)
 
 
 def scenario_path(name_or_path: str) -> Path:

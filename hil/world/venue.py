@@ -15,7 +15,8 @@ import numpy as np
 from hil.world.state import RGB, Light, Obstacle
 
 DEFAULT_HEIGHT: dict[str, float] = {"booth": 2.2, "table": 0.75, "pillar": 3.5}
-COLOR_OF: dict[str, RGB] = {"booth": (70, 110, 165), "table": (150, 120, 90), "pillar": (170, 170, 165)}
+COLOR_OF: dict[str, RGB] = {
+    "booth": (70, 110, 165), "table": (150, 120, 90), "pillar": (170, 170, 165)}
 BOOTH_COLORS: tuple[RGB, ...] = ((70, 110, 165), (180, 70, 60), (225, 225, 220), (90, 140, 90))
 
 # (kind, x, y, size_x, size_y) as fractions of a 25 m hall: x, y scale with width/depth.
