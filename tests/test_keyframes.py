@@ -67,7 +67,8 @@ def test_poor_views_are_rejected_and_counted(tracks: list[TrackedBox], counter: 
 
 def test_only_confirmed_tracks_are_candidates_but_all_occlude() -> None:
     selector = KeyframeSelector(KeyframesConfig())
-    selector.offer(textured_frame(), [track(1, PERSON), track(2, (105, 100, 165, 300), state="lost")])
+    lost = track(2, (105, 100, 165, 300), state="lost")
+    selector.offer(textured_frame(), [track(1, PERSON), lost])
     assert len(selector) == 0 and selector.stats.occluded == 1 and selector.stats.offered == 1
 
 
@@ -108,7 +109,8 @@ def test_a_full_queue_drops_the_least_useful_crop_and_counts() -> None:
     frame = textured_frame()
     boxes = [(20 + 120 * i, 100.0, 80 + 120 * i, 300.0) for i in range(5)]
     scores = [0.5, 0.9, 0.6, 0.3, 0.8]
-    selector.offer(frame, [track(i, box, s) for i, (box, s) in enumerate(zip(boxes, scores))])
+    tracks = [track(i, box, s) for i, (box, s) in enumerate(zip(boxes, scores, strict=True))]
+    selector.offer(frame, tracks)
     assert len(selector) == 3
     assert selector.stats.dropped == 2
     taken = [selector.take() for _ in range(3)]
