@@ -92,7 +92,9 @@ def test_canonical_sentence_parses_back(attrs: PersonAttributes) -> None:
 
 @settings(max_examples=400, deadline=None)
 @given(attributes(), st.integers(0, 2**32), st.text(max_size=12))
-def test_varied_sentence_says_only_true_things(attrs: PersonAttributes, seed: int, view: str) -> None:
+def test_varied_sentence_says_only_true_things(
+    attrs: PersonAttributes, seed: int, view: str
+) -> None:
     said = parse_attributes(varied_sentence(attrs, seed, view)).known()
     truth = attrs.known()
     assert {k: v for k, v in said.items() if k != "accessories"} == {

@@ -60,14 +60,18 @@ def run_describe(args: argparse.Namespace) -> int:
     from robot_runtime.config import DescriberConfig, load_config
     from robot_runtime.perception.describers import build_describer
 
-    section = load_config(args.config).describer if args.config else DescriberConfig()
+    section = (
+        load_config(args.config).describer if args.config else DescriberConfig.model_validate({})
+    )
     overrides: dict[str, object] = {"name": args.describer}
     if args.phrasing:
         overrides["phrasing"] = args.phrasing
     try:
         config = DescriberConfig.model_validate({**section.model_dump(), **overrides})
     except ValueError:
-        raise InputError(f"--describer: expected attributes or openai, got {args.describer!r}")
+        raise InputError(
+            f"--describer: expected attributes or openai, got {args.describer!r}"
+        ) from None
     crop = crop_box(read_image(args.file), parse_box(args.box))
     description = build_describer(config).describe(crop)
     result = {"text": description.text, "attributes": description.attributes.to_dict(),

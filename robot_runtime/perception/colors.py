@@ -55,7 +55,9 @@ HAIR_NAMES: Final[tuple[str, ...]] = tuple(HAIR_RGB)
 HAIR_LAB: Final[np.ndarray] = _table(HAIR_RGB)
 SKIN_NAMES: Final[tuple[str, ...]] = tuple(SKIN_RGB)
 SKIN_LAB: Final[np.ndarray] = _table(SKIN_RGB)
-_CHROMATIC_IDX: Final[np.ndarray] = np.array([i for i, n in enumerate(COLORS) if n not in ACHROMATIC])
+_CHROMATIC_IDX: Final[np.ndarray] = np.array(
+    [i for i, n in enumerate(COLORS) if n not in ACHROMATIC]
+)
 _BLACK, _GRAY, _WHITE = (COLORS.index(n) for n in ACHROMATIC)
 
 

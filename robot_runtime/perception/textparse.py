@@ -307,4 +307,4 @@ def parse_attributes(text: str) -> PersonAttributes:
         slots.put("upper_color", slots.outfit_color)
         slots.put("lower_color", slots.outfit_color)
     accessories = frozenset(slots.accessories) if slots.accessories else None
-    return PersonAttributes(accessories=accessories, **slots.values)  # type: ignore[arg-type]
+    return PersonAttributes(accessories=accessories, **slots.values)

@@ -64,9 +64,11 @@ def draw_person(
     # torso
     cv2.rectangle(img, (cx - sx(0.22), sy(0.16)), (cx + sx(0.22), sy(0.5)), upper, -1)
     if a.upper_pattern == "striped":
-        stripe = _bgr(COLOR_RGB["white" if a.upper_color not in ("white", "beige") else "navy"], gain)
+        second = "white" if a.upper_color not in ("white", "beige") else "navy"
+        stripe = _bgr(COLOR_RGB[second], gain)
         for y in range(sy(0.18), sy(0.5), max(2, sy(0.05))):
-            cv2.rectangle(img, (cx - sx(0.22), y), (cx + sx(0.22), y + max(1, sy(0.015))), stripe, -1)
+            top, bottom = (cx - sx(0.22), y), (cx + sx(0.22), y + max(1, sy(0.015)))
+            cv2.rectangle(img, top, bottom, stripe, -1)
     # head: face, then hair on top (and down the back when long)
     if a.hair_length == "long":
         cv2.rectangle(img, (cx - sx(0.15), sy(0.03)), (cx + sx(0.15), sy(0.24)), hair, -1)

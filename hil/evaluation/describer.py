@@ -1,0 +1,119 @@
+"""Describer accuracy against ground truth: per-slot accuracy and confusions on person crops.
+
+The samples are ``(crop, true attributes)`` pairs: from a rendered sequence on disk (the output of
+``tdsp hil render``: ``frame_NNNNN.jpg`` + ``gt.jsonl`` + ``people.json``), or from anything else
+that yields crops with their truth (synthetic figures in tests). Only people whose crop is at least
+``min_height_px`` tall and mostly visible are scored: that is the describer's operating range
+(the key-frame selector skips smaller crops).
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from robot_runtime.attributes import PersonAttributes
+from robot_runtime.ports import Describer
+
+EVAL_KEYS: tuple[str, ...] = ("upper_color", "lower_color", "upper_type", "lower_type")
+Sample = tuple[np.ndarray, PersonAttributes]
+
+
+@dataclass
+class DescriberAccuracy:
+    """Per-slot hits and confusions; a slot the describer left unknown counts as a miss."""
+
+    keys: tuple[str, ...] = EVAL_KEYS
+    hits: Counter[str] = field(default_factory=Counter)
+    totals: Counter[str] = field(default_factory=Counter)
+    confusions: dict[str, Counter[tuple[str, str]]] = field(default_factory=dict)
+    samples: int = 0
+
+    def add(self, truth: PersonAttributes, said: PersonAttributes) -> None:
+        self.samples += 1
+        for key in self.keys:
+            expected, got = getattr(truth, key), getattr(said, key)
+            if expected is None:
+                continue
+            self.totals[key] += 1
+            if got == expected:
+                self.hits[key] += 1
+            else:
+                self.confusions.setdefault(key, Counter())[(expected, str(got))] += 1
+
+    def accuracy(self, key: str) -> float:
+        """Share of scored samples whose ``key`` was named right (0 when none were scored)."""
+        return self.hits[key] / self.totals[key] if self.totals[key] else 0.0
+
+    def table(self) -> str:
+        """A small text table: slot, accuracy, n, the three most common confusions."""
+        lines = [f"{'slot':<12} {'accuracy':>8} {'n':>5}  top confusions (truth->said)"]
+        for key in self.keys:
+            worst = ", ".join(f"{t}->{s} x{n}" for (t, s), n in
+                              self.confusions.get(key, Counter()).most_common(3))
+            lines.append(f"{key:<12} {self.accuracy(key):>8.3f} {self.totals[key]:>5}  {worst}")
+        return "\n".join(lines)
+
+
+def evaluate(describer: Describer, samples: Iterable[Sample],
+             keys: tuple[str, ...] = EVAL_KEYS) -> DescriberAccuracy:
+    """Describe every crop and score the named slots against the truth."""
+    result = DescriberAccuracy(keys=keys)
+    for crop, truth in samples:
+        result.add(truth, describer.describe(crop).attributes)
+    return result
+
+
+def crop_person(image: np.ndarray, box: tuple[float, float, float, float],
+                margin: float = 0.0) -> np.ndarray | None:
+    """The box (grown by ``margin`` of its width/height on each side), clipped; None if empty."""
+    x1, y1, x2, y2 = box
+    mx, my = margin * (x2 - x1), margin * (y2 - y1)
+    h, w = image.shape[:2]
+    xa, ya = max(0, int(x1 - mx)), max(0, int(y1 - my))
+    xb, yb = min(w, int(np.ceil(x2 + mx))), min(h, int(np.ceil(y2 + my)))
+    if xb - xa < 2 or yb - ya < 2:
+        return None
+    return image[ya:yb, xa:xb]
+
+
+def rendered_samples(directory: str | Path, min_height_px: int = 80, min_visible: float = 0.9,
+                     margin: float = 0.05, max_samples: int | None = None) -> Iterator[Sample]:
+    """``(crop, truth)`` for every well-visible person of a rendered sequence on disk.
+
+    Args:
+        directory: output of ``tdsp hil render`` (frames, ``gt.jsonl``, ``people.json``).
+        min_height_px: smallest visible box height scored [px].
+        min_visible: smallest visible fraction scored (occluded people are skipped).
+        margin: box growth on each side, as a fraction of the box (detector boxes have some).
+        max_samples: stop after this many samples (None: all).
+    """
+    root = Path(directory)
+    people = {int(p["id"]): PersonAttributes.from_dict(p["attributes"])
+              for p in json.loads((root / "people.json").read_text())}
+    count = 0
+    with (root / "gt.jsonl").open() as lines:
+        for line in lines:
+            record = json.loads(line)
+            image = None
+            for person in record["people"]:
+                x1, y1, x2, y2 = person["visible_box"]
+                if person["visible_fraction"] < min_visible or y2 - y1 < min_height_px:
+                    continue
+                if image is None:
+                    image = cv2.imread(str(root / f"frame_{int(record['frame']):05d}.jpg"))
+                    if image is None:
+                        break
+                crop = crop_person(image, (x1, y1, x2, y2), margin)
+                if crop is None:
+                    continue
+                yield crop, people[int(person["id"])]
+                count += 1
+                if max_samples is not None and count >= max_samples:
+                    return
