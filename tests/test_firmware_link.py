@@ -1,0 +1,269 @@
+"""The host link against the reference firmware over real pseudo-terminals.
+
+Each test plugs a :class:`PtyFirmware` at a symlink path (like a udev name) and opens the real
+link on ``pty://PATH``; unplugging closes the pty and removes the path, replugging makes a new pty
+there.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+import serial
+from cobs import cobs
+
+from firmware_bridge.codec import (
+    FrameSplitter,
+    crc16,
+    decode_stream,
+    encode_frame,
+    encode_payload,
+)
+from firmware_bridge.firmware import FirmwareCore, FirmwareSettings
+from firmware_bridge.link import LinkSettings, LinkState, SerialBaseLink
+from firmware_bridge.messages import (
+    Ack,
+    AckStatus,
+    Battery,
+    Fault,
+    FaultCode,
+    Hello,
+    HelloReply,
+    Odometry,
+    SetVelocity,
+    Stop,
+)
+from firmware_bridge.ptys import PtyFirmware
+from firmware_bridge.urls import open_base_link, serial_port_opener
+from robot_runtime.errors import LinkError
+
+FAST = LinkSettings(reconnect_min_s=0.02, reconnect_max_s=0.2, command_timeout_s=0.3)
+
+
+def wait_for(predicate: Callable[[], bool], timeout_s: float = 5.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.01)
+    return predicate()
+
+
+@pytest.fixture
+def device(tmp_path: Path) -> Iterator[PtyFirmware]:
+    with PtyFirmware(tmp_path / "tdsp-base") as firmware:
+        yield firmware
+
+
+@pytest.fixture
+def link(device: PtyFirmware) -> Iterator[SerialBaseLink]:
+    base = open_base_link(f"pty://{device.path}?baud=115200", FAST)
+    assert isinstance(base, SerialBaseLink)
+    yield base
+    base.close()
+
+
+def test_handshake_command_and_telemetry(device: PtyFirmware, link: SerialBaseLink) -> None:
+    assert link.wait_connected(5.0)
+    assert link.firmware is not None and link.firmware.watchdog_s == pytest.approx(0.5)
+    assert link.send(SetVelocity(0.3, -0.2))
+    assert device.core.v == pytest.approx(0.3) and device.core.w == pytest.approx(-0.2)
+    assert wait_for(lambda: Odometry in link.latest and Battery in link.latest)
+    assert wait_for(lambda: link.latest[Odometry].x > 0.0)  # the simulated base moves
+    assert link.send(Stop())
+    assert not device.core.motors_running
+    assert link.counters["commands_acked"] == 2
+
+
+def test_close_stops_the_motors(device: PtyFirmware, link: SerialBaseLink) -> None:
+    assert link.wait_connected(5.0) and link.send(SetVelocity(0.5, 0.0))
+    link.close()
+    assert not device.core.motors_running
+    assert device.core.watchdog_trips == 0
+
+
+def test_version_mismatch_is_a_clear_error(tmp_path: Path) -> None:
+    core = FirmwareCore(FirmwareSettings(version=2))
+    with PtyFirmware(tmp_path / "base", core=core) as device:
+        link = open_base_link(f"pty://{device.path}", FAST)
+        try:
+            with pytest.raises(LinkError, match="firmware speaks protocol version 2.*speaks 1"):
+                link.wait_connected(5.0)
+            assert link.send(SetVelocity(0.3, 0.0)) is False
+            assert not device.core.motors_running
+            assert link.counters["version_mismatches"] >= 1
+        finally:
+            link.close()
+
+
+def test_heartbeat_keeps_flowing_while_the_caller_is_busy(tmp_path: Path) -> None:
+    # Watchdog 1 s with a 0.1 s heartbeat: margin for a loaded machine, still shorter than the
+    # 1.5 s the caller hogs the interpreter for.
+    core = FirmwareCore(FirmwareSettings(watchdog_s=1.0))
+    with PtyFirmware(tmp_path / "base", core=core) as device:
+        link = open_base_link(f"pty://{device.path}", FAST)
+        try:
+            assert link.wait_connected(5.0) and link.send(SetVelocity(0.2, 0.0))
+            end = time.monotonic() + 1.5
+            total = 0
+            while time.monotonic() < end:  # "perception" busy in pure Python, no sleeping
+                total += sum(i * i for i in range(1000))
+            assert device.core.motors_running
+            assert device.core.watchdog_trips == 0
+            assert link.counters["heartbeats_sent"] >= 5
+        finally:
+            link.close()
+
+
+def test_heartbeat_loss_stops_the_motors(device: PtyFirmware) -> None:
+    """A host that commands motion and then goes silent: the firmware stops on its own."""
+    port = serial.Serial(str(device.path), timeout=0.05)
+    try:
+        port.write(encode_frame(Hello(1, 1), 1) + encode_frame(SetVelocity(0.4, 0.0), 2))
+        assert wait_for(lambda: device.core.motors_running, 2.0)
+        started = time.monotonic()
+        assert wait_for(lambda: not device.core.motors_running, 3.0)
+        assert time.monotonic() - started >= 0.4  # not before the 0.5 s watchdog (minus poll)
+        assert device.core.watchdog_trips == 1
+        received = _read_messages(port, 0.3)
+        assert any(isinstance(m, Fault) and m.code == FaultCode.WATCHDOG for m in received)
+    finally:
+        port.close()
+
+
+def _read_messages(port: serial.Serial, duration_s: float) -> list[object]:
+    splitter = FrameSplitter()
+    messages: list[object] = []
+    end = time.monotonic() + duration_s
+    while time.monotonic() < end:
+        for item in decode_stream(splitter, port.read(4096)):
+            if isinstance(item, tuple):
+                messages.append(item[0])
+    return messages
+
+
+def test_firmware_counts_and_answers_bad_host_frames(device: PtyFirmware) -> None:
+    port = serial.Serial(str(device.path), timeout=0.05)
+    try:
+        port.write(encode_frame(Hello(1, 1), 1))
+        good = encode_frame(SetVelocity(0.1, 0.0), 2)
+        crc_broken = bytes([good[0], good[1] ^ 0xFF]) + good[2:]
+        port.write(crc_broken + b"\x01\x01\x00" + b"\x05" * 600 + b"\x00")
+        port.write(encode_frame(Odometry(0, 0, 0, 0, 0), 3))  # a base-to-host type: unknown here
+        head = bytes([1, 0x55, 4, 0])  # version 1, type 0x55, seq 4
+        port.write(cobs.encode(head + crc16(head).to_bytes(2, "little")) + b"\x00")
+        messages = _read_messages(port, 0.4)
+        assert HelloReply(1, device.core.settings.capabilities, 0.5) in messages
+        assert Ack(3, AckStatus.UNKNOWN_TYPE) in messages
+        assert Ack(4, AckStatus.UNKNOWN_TYPE) in messages
+        counters = device.core.counters
+        assert counters["bad_crc"] == 1 and counters["bad_oversized"] == 1
+        assert counters["bad_unknown_type"] == 1
+        assert counters["bad_truncated"] + counters["bad_cobs"] >= 1
+        assert not device.core.motors_running  # nothing bad got applied
+    finally:
+        port.close()
+
+
+@pytest.mark.parametrize(
+    ("junk", "counter"),
+    [
+        (b"\x03\x01\x02\x00", "bad_truncated"),
+        (cobs.encode(encode_payload(Odometry(1, 2, 3, 4, 5), 9)[:-1] + b"\x01") + b"\x00", "bad_crc"),
+        (b"\x11" * 700 + b"\x00", "bad_oversized"),
+        (encode_frame(SetVelocity(1, 1), 4), "unexpected_messages"),
+    ],
+)
+def test_link_counts_bad_firmware_frames_and_stays_up(
+    device: PtyFirmware, link: SerialBaseLink, junk: bytes, counter: str
+) -> None:
+    assert link.wait_connected(5.0)
+    device.runner.inject(junk)
+    assert wait_for(lambda: link.counters[counter] >= 1, 3.0)
+    assert link.state == LinkState.CONNECTED
+    assert link.send(SetVelocity(0.1, 0.0))
+
+
+def test_unplug_and_replug(device: PtyFirmware, link: SerialBaseLink) -> None:
+    assert link.wait_connected(5.0) and link.send(SetVelocity(0.3, 0.1))
+    commands_before = device.core.counters["SetVelocity"]
+    device.unplug()
+    assert wait_for(lambda: link.state != LinkState.CONNECTED, 3.0)
+    started = time.monotonic()
+    assert link.send(SetVelocity(0.5, 0.0)) is False  # not queued, refused at once
+    assert time.monotonic() - started < 0.1
+    assert link.counters["commands_dropped_disconnected"] >= 1
+    assert wait_for(lambda: not device.core.motors_running, 3.0)  # the watchdog stopped them
+    assert device.core.watchdog_trips == 1
+    time.sleep(0.3)  # a few failed reopen attempts while the device is absent
+    assert link.counters["open_failures"] >= 1
+    device.replug()
+    assert link.wait_connected(5.0)
+    assert link.counters["connects"] == 2
+    assert device.core.counters["SetVelocity"] == commands_before  # nothing replayed
+    assert not device.core.motors_running
+    assert link.send(SetVelocity(0.2, 0.0)) and device.core.v == pytest.approx(0.2)
+
+
+class VanishingPort:
+    """A real pyserial port whose device is unplugged just before the Nth write reaches it."""
+
+    def __init__(self, port: serial.Serial, device: PtyFirmware, vanish_at_write: int) -> None:
+        self._port, self._device, self._left = port, device, vanish_at_write
+
+    def write(self, data: bytes) -> int | None:
+        self._left -= 1
+        if self._left == 0:
+            self._device.unplug()
+        return self._port.write(data)
+
+    def read(self, size: int = 1) -> bytes:
+        return self._port.read(size)
+
+    @property
+    def in_waiting(self) -> int:
+        return self._port.in_waiting
+
+    def close(self) -> None:
+        self._port.close()
+
+
+def test_port_vanishes_mid_write(device: PtyFirmware) -> None:
+    opened: list[VanishingPort] = []
+
+    def open_port() -> VanishingPort:
+        port = serial_port_opener(str(device.path), 115200, 0.02)()
+        opened.append(VanishingPort(port, device, vanish_at_write=4 if not opened else 10**9))
+        return opened[-1]
+
+    settings = LinkSettings(reconnect_min_s=0.02, reconnect_max_s=0.2, heartbeat_period_s=5.0)
+    link = SerialBaseLink(open_port, settings, name="vanishing").start()
+    try:
+        assert link.wait_connected(5.0)  # write 1: HELLO; 2 and 3: commands; 4 vanishes
+        assert link.send(SetVelocity(0.3, 0.0)) and link.send(SetVelocity(0.3, 0.1))
+        assert link.send(SetVelocity(0.4, 0.0)) is False
+        # The kernel may accept that last write into the dying pty or fail it (EIO): either way
+        # the command is reported failed and counted, and nothing raises.
+        counters = link.counters
+        assert counters["write_errors"] + counters["commands_lost_disconnect"] >= 1, counters
+        assert wait_for(lambda: not device.core.motors_running, 3.0)
+        device.replug()
+        assert link.wait_connected(5.0)
+        assert link.send(Stop())
+    finally:
+        link.close()
+
+
+def test_unacknowledged_commands_are_retried_then_fail(device: PtyFirmware) -> None:
+    link = open_base_link(f"pty://{device.path}", FAST)
+    try:
+        assert link.wait_connected(5.0)
+        device.runner.attach(None)  # the firmware goes deaf, the port stays
+        assert link.send(SetVelocity(0.1, 0.0)) is False
+        assert link.counters["command_retries"] == FAST.command_retries
+        assert link.counters["command_timeouts"] == 1
+    finally:
+        link.close()
