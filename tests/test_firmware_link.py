@@ -40,6 +40,7 @@ from firmware_bridge.ptys import PtyFirmware
 from firmware_bridge.urls import open_base_link, serial_port_opener
 from robot_runtime.errors import LinkError
 
+BAD_CRC_ODOMETRY = encode_payload(Odometry(1, 2, 3, 4, 5), 9)[:-1] + b"\x01"
 FAST = LinkSettings(reconnect_min_s=0.02, reconnect_max_s=0.2, command_timeout_s=0.3)
 
 
@@ -172,7 +173,7 @@ def test_firmware_counts_and_answers_bad_host_frames(device: PtyFirmware) -> Non
     ("junk", "counter"),
     [
         (b"\x03\x01\x02\x00", "bad_truncated"),
-        (cobs.encode(encode_payload(Odometry(1, 2, 3, 4, 5), 9)[:-1] + b"\x01") + b"\x00", "bad_crc"),
+        (cobs.encode(BAD_CRC_ODOMETRY) + b"\x00", "bad_crc"),
         (b"\x11" * 700 + b"\x00", "bad_oversized"),
         (encode_frame(SetVelocity(1, 1), 4), "unexpected_messages"),
     ],
