@@ -1,0 +1,77 @@
+"""Ground-truth matching: which person, if any, an observation's box shows.
+
+An observation's ground-truth person is the one whose *visible* box, in the same frame seen by the
+observation's origin robot, overlaps the observation's box with IoU >= 0.5. When several people
+pass the threshold the largest IoU wins (ties: the lower person id). No person passes -> ``None``
+(a false detection or a person too occluded to count). Pure numpy.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Mapping, Sequence
+
+import numpy as np
+
+Box = tuple[float, float, float, float]
+IOU_THRESHOLD = 0.5
+
+
+def iou(box: Sequence[float], boxes: np.ndarray) -> np.ndarray:
+    """Intersection over union of one box with many.
+
+    Args:
+        box: ``(x1, y1, x2, y2)`` [px].
+        boxes: ``(K, 4)`` boxes [px].
+
+    Returns:
+        ``(K,)`` IoU in ``[0, 1]`` (0 for degenerate boxes).
+    """
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    x1 = np.maximum(box[0], boxes[:, 0])
+    y1 = np.maximum(box[1], boxes[:, 1])
+    x2 = np.minimum(box[2], boxes[:, 2])
+    y2 = np.minimum(box[3], boxes[:, 3])
+    inter = np.clip(x2 - x1, 0, None) * np.clip(y2 - y1, 0, None)
+    area = max(box[2] - box[0], 0.0) * max(box[3] - box[1], 0.0)
+    areas = (np.clip(boxes[:, 2] - boxes[:, 0], 0, None)
+             * np.clip(boxes[:, 3] - boxes[:, 1], 0, None))
+    union = area + areas - inter
+    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+
+
+def match_box(box: Sequence[float], visible: Sequence[tuple[int, Box]],
+              threshold: float = IOU_THRESHOLD) -> int | None:
+    """The person whose visible box best overlaps ``box`` with IoU >= ``threshold``, or None.
+
+    Args:
+        box: the observation's box [px].
+        visible: ``(person id, visible box)`` of everyone the origin robot saw in that frame.
+        threshold: the IoU a match needs.
+    """
+    if not visible:
+        return None
+    ids = np.array([pid for pid, _ in visible])
+    scores = iou(box, np.array([b for _, b in visible], dtype=np.float64))
+    order = np.lexsort((ids, -scores))  # highest IoU first, then lower id
+    best = int(order[0])
+    return int(ids[best]) if scores[best] >= threshold else None
+
+
+def assign_ground_truth(
+    observations: Sequence[tuple[Hashable, int, Box]],
+    visible_by_frame: Mapping[tuple[Hashable, int], Sequence[tuple[int, Box]]],
+    threshold: float = IOU_THRESHOLD,
+) -> list[int | None]:
+    """Ground-truth person of each observation.
+
+    Args:
+        observations: ``(origin robot, frame index, box)`` per observation.
+        visible_by_frame: ``{(robot, frame): [(person id, visible box), ...]}`` from the
+            renderer's ground truth; a missing key means nobody was visible.
+        threshold: IoU needed for a match.
+
+    Returns:
+        One person id or ``None`` per observation, in order.
+    """
+    return [match_box(box, visible_by_frame.get((robot, frame), ()), threshold)
+            for robot, frame, box in observations]

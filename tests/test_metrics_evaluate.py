@@ -1,0 +1,92 @@
+"""One store evaluated end to end on a hand-computed case (docs/metrics.md, "worked example").
+
+Observations (cluster, ground truth, 2-D embedding):
+
+    o1 a 0    (1, 0)         clusters: a = [0, 0, None] -> owner 0
+    o2 a 0    (1, 0)                   b = [1, 0, 1]    -> owner 1
+    o7 a None (1, 0)                   c = [2]          -> owner 2
+    o3 b 1    (0, 1)
+    o4 b 0    (0.6, 0.8)
+    o5 b 1    (0, 1)
+    o6 c 2    (-1, 0)
+
+Re-identification queries (the 6 observations with a person; o7 is none):
+- o1, o2: gallery a (1, 0) d=0, b d~0.79, c d=2 -> a first, owned by 0: AP 1.
+- o3, o5: b without the query is (0.6, 1.8) -> d~0.05, a d=1, c d=1 -> b first: AP 1.
+- o4: b without o4 is (0, 1) -> d=0.2; a d=0.4; c d=1.6: b (owner 1), a (owner 0): rank 2, AP 1/2.
+- o6: its cluster c holds only o6, so c leaves the gallery; a and b are not person 2's: skipped.
+CMC-1 = 4/5, CMC-5 = 1, mAP = (1 + 1 + 1 + 1/2 + 1) / 5 = 0.9, 5 queries, 1 skipped.
+
+Purity (people 0-3): a 2/3, b 2/3, c 1, person 3 none: (2/3 + 2/3 + 1 + 0) / 4 = 7/12.
+Normalized purity: p0 in a (2/3) and b (1/3): 1/2; p1 2/3; p2 1; p3 0 -> 13/24.
+Query retrieval: see test_query_retrieval_by_hand.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hil.metrics.evaluate import EvalObservation, average_figures, centroid_ranking, evaluate_store
+
+ROWS = [("o1", "a", 0, (1, 0)), ("o2", "a", 0, (1, 0)), ("o7", "a", None, (1, 0)),
+        ("o3", "b", 1, (0, 1)), ("o4", "b", 0, (0.6, 0.8)), ("o5", "b", 1, (0, 1)),
+        ("o6", "c", 2, (-1, 0))]
+OBSERVATIONS = [EvalObservation(o, c, g, np.array(e, dtype=np.float32)) for o, c, g, e in ROWS]
+TEXTS = {0: "zero", 1: "one", 2: "two", 3: "three"}
+SCORES = {"zero": {"a": 0.9, "b": 0.95, "c": 0.1}, "one": {"b": 0.8},
+          "two": {"c": 0.5, "a": 0.5}, "three": {"a": 1.0}}
+
+
+def test_centroid_ranking_by_hand() -> None:
+    result = centroid_ranking(OBSERVATIONS)
+    assert result.cmc == pytest.approx({"1": 0.8, "5": 1.0, "10": 1.0, "20": 1.0})
+    assert result.mean_ap == pytest.approx(0.9)
+    assert (result.queries, result.skipped) == (5, 1)
+
+
+def test_embedding_scale_does_not_matter() -> None:
+    scaled = [EvalObservation(o.obs_id, o.cluster_id, o.gt_id, o.embedding * (k + 1))
+              for k, o in enumerate(OBSERVATIONS)]
+    assert centroid_ranking(scaled) == centroid_ranking(OBSERVATIONS)
+
+
+def test_query_retrieval_by_hand() -> None:
+    # person 0: b 0.95, a 0.9, c 0.1 -> a (owned by 0) at rank 2: AP 1/2
+    # person 1: only b scored -> b first: AP 1
+    # person 2: a and c tie at 0.5 -> cluster-id order a, c -> c at rank 2: AP 1/2
+    # person 3: owns no cluster -> skipped
+    figures = evaluate_store(OBSERVATIONS, range(4), query_texts=TEXTS,
+                             score_fn=lambda text: SCORES[text])
+    assert figures["query_rank1"] == pytest.approx(1 / 3)
+    assert figures["query_map"] == pytest.approx(2 / 3)
+    assert (figures["query_queries"], figures["query_skipped"]) == (3, 1)
+
+
+def test_evaluate_store_by_hand() -> None:
+    figures = evaluate_store(OBSERVATIONS, people_ids=range(4), clusters=["a", "b", "c", "d"])
+    assert figures["purity"] == pytest.approx(7 / 12)
+    assert figures["normalized_purity"] == pytest.approx(13 / 24)
+    assert figures["clusters"] == 4  # "d" is in the store with all members evicted
+    assert figures["people_found"] == 3 and figures["fragmentation"] == pytest.approx(1.0)
+    assert figures["map"] == pytest.approx(0.9) and figures["cmc"]["1"] == pytest.approx(0.8)
+    assert (figures["observations"], figures["unmatched"]) == (7, 1)
+    assert figures["query_rank1"] is None  # no scoring function given
+
+
+def test_empty_store() -> None:
+    figures = evaluate_store([], people_ids=range(3))
+    assert figures["purity"] == 0.0 and figures["people_found"] == 0 and figures["clusters"] == 0
+    assert figures["reid_queries"] == 0 and figures["cmc"]["1"] == 0.0
+
+
+def test_average_figures() -> None:
+    rows = [{"robot": 0, "purity": 0.5, "cmc": {"1": 0.2, "5": 0.4, "10": 0.6, "20": 1.0},
+             "clusters": 4, "query_map": None},
+            {"robot": 1, "purity": 1.0, "cmc": {"1": 0.4, "5": 0.6, "10": 0.8, "20": 1.0},
+             "clusters": 7, "query_map": 0.5}]
+    swarm = average_figures(rows)
+    assert swarm["purity"] == pytest.approx(0.75) and swarm["clusters"] == pytest.approx(5.5)
+    assert swarm["cmc"] == pytest.approx({"1": 0.3, "5": 0.5, "10": 0.7, "20": 1.0})
+    assert swarm["query_map"] == pytest.approx(0.5)
+    assert "robot" not in swarm
