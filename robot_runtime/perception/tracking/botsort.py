@@ -65,10 +65,11 @@ class _Track:
     state: str = TENTATIVE
     hits: int = 1
     feature: np.ndarray | None = field(default=None, repr=False)  # (D,) smoothed, L2-normalized
+    xyxy: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # the mean's box, cached
 
-    def box(self) -> tuple[float, float, float, float]:
-        x, y, w, h = (float(v) for v in self.mean[:4])
-        return (x - w / 2, y - h / 2, x + w / 2, y + h / 2)
+    def set_state(self, mean: np.ndarray, covariance: np.ndarray, xyxy: list[float]) -> None:
+        self.mean, self.covariance = mean, covariance
+        self.xyxy = (xyxy[0], xyxy[1], xyxy[2], xyxy[3])
 
 
 @dataclass(slots=True)
@@ -209,9 +210,9 @@ class Tracker:
             if affine.shape != (2, 3) or not np.isfinite(affine).all():
                 raise InputError(f"tracker warp: expected a finite (2, 3) affine, got {affine!r}")
             means, covariances = kalman.warp(means, covariances, affine)
+        boxes = kalman.xywh_to_xyxy(means[:, :4]).tolist()
         for i, track in enumerate(tracks):
-            track.mean = means[i]
-            track.covariance = covariances[i]
+            track.set_state(means[i], covariances[i], boxes[i])
 
     def _associate(
         self, boxes: np.ndarray, scores: np.ndarray, features: np.ndarray | None
@@ -271,7 +272,7 @@ class Tracker:
         """``(len(tracks), len(boxes))`` association cost for one stage."""
         if not tracks or len(boxes) == 0:
             return np.ones((len(tracks), len(boxes)))
-        track_boxes = np.array([track.box() for track in tracks])
+        track_boxes = np.array([track.xyxy for track in tracks])
         iou_cost = 1.0 - iou_matrix(track_boxes, boxes)
         cost = fuse_score(iou_cost, scores) if fuse else iou_cost
         if features is not None:
@@ -300,8 +301,9 @@ class Tracker:
                 kalman.xyxy_to_xywh(boxes[index]),
             )
             revived = []
+            updated_boxes = kalman.xywh_to_xyxy(means[:, :4]).tolist()
             for k, (track, i) in enumerate(matches):
-                track.mean, track.covariance = means[k], covariances[k]
+                track.set_state(means[k], covariances[k], updated_boxes[k])
                 track.score = float(scores[i])
                 track.last_frame = self._frame
                 track.hits += 1
@@ -329,6 +331,7 @@ class Tracker:
         if not indices:
             return
         means, covariances = kalman.initiate(kalman.xyxy_to_xywh(boxes[indices]))
+        start_boxes = boxes[indices].tolist()
         first_frame = self.stats.frames == 0  # BoT-SORT confirms tracks of the first frame
         for k, i in enumerate(indices):
             track = _Track(
@@ -336,6 +339,7 @@ class Tracker:
                 score=float(scores[i]), start_frame=self._frame, last_frame=self._frame,
                 state=CONFIRMED if first_frame else TENTATIVE,
                 feature=None if features is None else self._smooth(None, features[i]),
+                xyxy=tuple(start_boxes[k]),
             )
             self._active.append(track)
             self.stats.started += 1
@@ -361,7 +365,7 @@ class Tracker:
         if not confirmed or not self._lost:
             return
         overlap = iou_matrix(
-            np.array([t.box() for t in confirmed]), np.array([t.box() for t in self._lost])
+            np.array([t.xyxy for t in confirmed]), np.array([t.xyxy for t in self._lost])
         )
         drop: set[int] = set()
         for p, q in zip(*np.nonzero(overlap > DUPLICATE_IOU), strict=True):
@@ -382,6 +386,6 @@ class Tracker:
 
     def _output(self, track: _Track) -> TrackedBox:
         return TrackedBox(
-            track_id=track.track_id, box=track.box(), score=track.score, state=track.state,
+            track_id=track.track_id, box=track.xyxy, score=track.score, state=track.state,
             hits=track.hits, age_frames=self._frame - track.start_frame,
         )

@@ -118,30 +118,31 @@ def linear_assignment(
 def _components(admissible: np.ndarray) -> list[tuple[list[int], list[int]]]:
     """Connected components (rows, columns) of the bipartite graph of admissible pairs."""
     rows, columns = admissible.shape
-    row_neighbours = [np.flatnonzero(admissible[r]).tolist() for r in range(rows)]
-    column_neighbours = [np.flatnonzero(admissible[:, c]).tolist() for c in range(columns)]
-    seen_rows = [False] * rows
-    seen_columns = [False] * columns
-    components = []
-    for start in range(rows):
-        if seen_rows[start] or not row_neighbours[start]:
-            continue
-        seen_rows[start] = True
-        stack, found_rows, found_columns = [start], [start], []
-        while stack:
-            row = stack.pop()
-            for column in row_neighbours[row]:
-                if seen_columns[column]:
-                    continue
-                seen_columns[column] = True
-                found_columns.append(column)
-                for other in column_neighbours[column]:
-                    if not seen_rows[other]:
-                        seen_rows[other] = True
-                        found_rows.append(other)
-                        stack.append(other)
-        components.append((sorted(found_rows), sorted(found_columns)))
-    return components
+    pair_rows, pair_columns = np.nonzero(admissible)
+    if len(pair_rows) == 0:
+        return []
+    if len(np.unique(pair_rows)) == len(pair_rows) and len(np.unique(pair_columns)) == len(
+        pair_columns
+    ):  # the usual case: every track overlaps one detection and vice versa
+        return [([r], [c]) for r, c in zip(pair_rows.tolist(), pair_columns.tolist(), strict=True)]
+    parent = list(range(rows + columns))  # union-find over rows, then columns
+
+    def root(node: int) -> int:
+        while parent[node] != node:
+            parent[node] = parent[parent[node]]
+            node = parent[node]
+        return node
+
+    for r, c in zip(pair_rows.tolist(), pair_columns.tolist(), strict=True):
+        a, b = root(r), root(rows + c)
+        if a != b:
+            parent[a] = b
+    groups: dict[int, tuple[list[int], list[int]]] = {}
+    for r in sorted(set(pair_rows.tolist())):
+        groups.setdefault(root(r), ([], []))[0].append(r)
+    for c in sorted(set(pair_columns.tolist())):
+        groups.setdefault(root(rows + c), ([], []))[1].append(c)
+    return list(groups.values())
 
 
 def _hungarian(cost: np.ndarray) -> list[tuple[int, int]]:
