@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hil.metrics.matching import assign_ground_truth, iou, match_box
+from hil.metrics.matching import assign_ground_truth, iou, match_box, visible_by_frame
 
 
 def test_iou_by_hand() -> None:
@@ -30,3 +30,14 @@ def test_matches_only_what_the_origin_robot_saw_in_that_frame() -> None:
     observations = [("r0", 5, (0, 0, 10, 10)), ("r1", 5, (0, 0, 10, 10)), ("r0", 6, (0, 0, 10, 10)),
                     ("r1", 5, (101, 0, 110, 10))]
     assert assign_ground_truth(observations, visible) == [2, None, None, 9]
+
+
+def test_index_from_gt_rows() -> None:
+    rows = [{"frame": 3, "t": 0.3, "robot": 1, "pose": [0, 0, 0], "people": [
+        {"id": 4, "box": [0, 0, 10, 30], "visible_box": [0, 0, 10, 20], "visible_fraction": 0.7,
+         "distance_m": 3.0},
+        {"id": 5, "box": [50, 0, 60, 30], "visible_box": None, "visible_fraction": 0.0,
+         "distance_m": 5.0}]}]
+    index = visible_by_frame(rows, robot_key=lambda r: f"robot-{r}")
+    assert index == {("robot-1", 3): [(4, (0.0, 0.0, 10.0, 20.0))]}
+    assert assign_ground_truth([("robot-1", 3, (0, 0, 10, 10))], index) == [4]

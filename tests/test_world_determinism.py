@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 
 from hil.world.scenario import load_scenario
@@ -49,3 +53,27 @@ def test_time_advances_by_dt() -> None:
     assert world.step_count == 10
     assert world.t == 10 * world.scenario.dt_s
     assert world.snapshot().t == world.t and world.snapshot().step == 10
+
+
+FINGERPRINT = """
+import hashlib, json
+from hil.world.scenario import load_scenario
+from hil.world.simulation import World
+w = World(load_scenario("eight-robots"), seed=5)
+for k in range(100):
+    w.step({r: (0.5, 0.3) for r in w.robot_ids})
+blob = w.crowd.pos.tobytes() + w.fleet.odom_pose.tobytes() + w.proximity_all().tobytes()
+looks = [(a.attributes.to_dict(), a.upper_rgb, a.height_m) for a in w.appearances]
+blob += json.dumps(looks).encode()
+print(hashlib.sha256(blob).hexdigest())
+"""
+
+
+def test_same_world_across_processes_and_hash_seeds() -> None:
+    digests = set()
+    for hash_seed in ("1", "2"):
+        env = {**os.environ, "PYTHONHASHSEED": hash_seed, "OMP_NUM_THREADS": "1"}
+        out = subprocess.run([sys.executable, "-c", FINGERPRINT], env=env, check=True,
+                             capture_output=True, text=True, timeout=60)
+        digests.add(out.stdout.strip())
+    assert len(digests) == 1

@@ -8,7 +8,8 @@ pass the threshold the largest IoU wins (ties: the lower person id). No person p
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -75,3 +76,30 @@ def assign_ground_truth(
     """
     return [match_box(box, visible_by_frame.get((robot, frame), ()), threshold)
             for robot, frame, box in observations]
+
+
+def visible_by_frame(
+    gt_rows: Iterable[Mapping[str, Any]],
+    robot_key: Callable[[Any], Hashable] = lambda robot: robot,
+) -> dict[tuple[Hashable, int], list[tuple[int, Box]]]:
+    """Index the renderer's ``gt.jsonl`` rows for :func:`assign_ground_truth`.
+
+    Args:
+        gt_rows: parsed rows ``{"frame", "robot", "people": [{"id", "visible_box", ...}]}``.
+        robot_key: maps a row's ``robot`` to the name observations use as ``origin`` (e.g.
+            ``lambda r: f"robot-{r}"``).
+
+    Returns:
+        ``{(robot, frame): [(person id, visible box), ...]}``; people with no visible box
+        (fully occluded) are left out.
+    """
+    index: dict[tuple[Hashable, int], list[tuple[int, Box]]] = {}
+    for row in gt_rows:
+        people = []
+        for person in row.get("people", ()):
+            box = person.get("visible_box")
+            if box is not None:
+                people.append((int(person["id"]), (float(box[0]), float(box[1]), float(box[2]),
+                                                   float(box[3]))))
+        index.setdefault((robot_key(row["robot"]), int(row["frame"])), []).extend(people)
+    return index
