@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import struct
+from pathlib import Path
 
 import pytest
 from cobs import cobs
@@ -166,3 +167,23 @@ def test_garbage_never_raises_and_never_hides_the_next_frame(garbage: bytes) -> 
     assert len(splitter._buffer) < MAX_FRAME_BYTES
     after = decode_stream(splitter, b"\x00" + encode_frame(SetVelocity(0.5, 0.0), 42))
     assert after[-1] == (SetVelocity(0.5, 0.0), 42)
+
+
+@pytest.mark.parametrize(
+    ("message", "seq", "wire"),
+    [
+        (SetVelocity(0.5, -0.25), 1, "04 01 03 01 01 01 01 02 3f 01 05 80 be a9 a4 00"),
+        (Hello(1, 0x07), 1, "04 01 01 01 03 01 07 01 01 03 9f f7 00"),
+        (HelloReply(1, 0x1F, 0.5), 1, "04 01 81 01 03 01 1f 01 01 05 f4 01 d6 c4 00"),
+        (Ack(1, AckStatus.OK), 2, "04 01 82 02 02 01 01 03 7c 65 00"),
+        (Heartbeat(), 2, "04 01 02 02 03 76 fa 00"),
+        (
+            Proximity((ProximityRange(0.5, 0.4), ProximityRange(-0.5, math.inf))),
+            7,
+            "04 01 84 07 0c 02 f4 01 90 01 0c fe ff ff da 11 00",
+        ),
+    ],
+)
+def test_wire_bytes_match_the_protocol_document(message: object, seq: int, wire: str) -> None:
+    assert encode_frame(message, seq).hex(" ") == wire  # type: ignore[arg-type]
+    assert wire in (Path(__file__).parents[1] / "docs" / "serial-protocol.md").read_text()
