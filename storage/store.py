@@ -27,6 +27,7 @@ from robot_runtime.config.store import StoreConfig
 from robot_runtime.errors import InputError, StoreError
 from robot_runtime.types import ClusterRecord, MergeRecord, Observation
 from storage import codec
+from storage.checkpointer import Checkpointer
 from storage.eviction import EvictionReport
 from storage.merging import apply_merge
 from storage.migrations import migrate
@@ -39,7 +40,13 @@ _SQLITE_MAGIC = b"SQLite format 3\x00"
 #: The file may grow to this multiple of ``max_db_bytes`` before writes fail with "full"
 #: (headroom between enforcement passes); enforcement brings it back under ``max_db_bytes``.
 _HARD_CAP_FACTOR = 1.5
-_WAL_LIMIT_BYTES = 8 * 1024 * 1024  # WAL file truncated to this after checkpoints
+
+
+def wal_limit_bytes(max_db_bytes: int) -> int:
+    """Size the WAL file is truncated to after a checkpoint: an eighth of the store, 1-8 MiB."""
+    return min(8 << 20, max(1 << 20, max_db_bytes // 8))
+
+
 T = TypeVar("T")
 
 
@@ -100,6 +107,7 @@ class Store(StoreReader):
         self._next_seq = 1
         self._since_enforce = 0
         self.thumbnails_refused = 0  # thumbnails over ``max_thumbnail_bytes``, not stored
+        self._checkpointer = Checkpointer(path, wal_limit_bytes(config.max_db_bytes) // 2)
 
     # ---- lifecycle -----------------------------------------------------------------------
 
@@ -125,6 +133,7 @@ class Store(StoreReader):
             store._configure()
             migrate(conn)
             store._claim(robot_id)
+            store._checkpointer.start()
         except sqlite3.Error as error:
             conn.close()
             raise StoreError(f"{path}: cannot open store: {error}") from None
@@ -143,9 +152,10 @@ class Store(StoreReader):
         cap_pages = int(self._config.max_db_bytes * _HARD_CAP_FACTOR) // page_size
         for pragma in (
             "synchronous = NORMAL",
+            "wal_autocheckpoint = 0",  # the Checkpointer thread does it
             "foreign_keys = ON",
             f"busy_timeout = {_BUSY_TIMEOUT_MS}",
-            f"journal_size_limit = {_WAL_LIMIT_BYTES}",
+            f"journal_size_limit = {wal_limit_bytes(self._config.max_db_bytes)}",
             f"max_page_count = {cap_pages}",
         ):
             conn.execute(f"PRAGMA {pragma}")
@@ -167,6 +177,7 @@ class Store(StoreReader):
 
     def close(self) -> None:
         """Persist the sequence counter, checkpoint the WAL and close (idempotent)."""
+        self._checkpointer.stop()
         with self._lock:
             try:
                 self._conn.execute(
