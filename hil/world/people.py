@@ -3,7 +3,8 @@
 A light social-force model, vectorized over the crowd. Each person walks towards a waypoint at a
 preferred speed (drawn once per person in ``[speed_min, speed_max]``), is repelled by other people
 and robots (exponential, anisotropic: people ahead count more) and by walls and obstacles, and
-pauses at some waypoints. Waypoints are drawn so that the straight path to them is clear of
+pauses at some waypoints; with booths in the hall, some waypoints are in front of a booth, where
+visitors gather. Waypoints are drawn so that the straight path to them is clear of
 static geometry; a person who makes no progress for :data:`STUCK_AFTER_S` picks a new one.
 Overlaps are not resolved here: the world resolves collisions of all bodies together.
 """
@@ -27,6 +28,8 @@ ARRIVE_M = 0.5  # waypoint reached within this distance [m]
 STUCK_AFTER_S = 8.0  # no progress for this long -> new waypoint [s]
 STRIDE_M = 1.3  # distance walked per gait cycle (two steps) [m]
 GOAL_CANDIDATES = 16  # waypoints tried per draw
+BOOTH_VISIT_CHANCE = 0.35  # share of waypoints drawn in front of a booth (when there are booths)
+BOOTH_JITTER_M = 0.4  # spread of visitors around a booth's front point [m]
 INTERACTION_M = 2.5  # bodies farther than this exert no force [m]
 _WALL_NORMALS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
 
@@ -39,14 +42,16 @@ class Crowd:
         walk: walking behaviour.
         geometry: the venue's walls and obstacles.
         rng: the crowd's own random stream (waypoints, pauses, speeds).
+        attractions: ``(A, 2)`` points people like to visit (in front of booths) [m].
     """
 
     def __init__(self, positions: np.ndarray, walk: WalkSpec, geometry: StaticGeometry,
-                 rng: np.random.Generator) -> None:
+                 rng: np.random.Generator, attractions: np.ndarray | None = None) -> None:
         n = positions.shape[0]
         self.walk = walk
         self.geometry = geometry
         self.rng = rng
+        self.attractions = np.zeros((0, 2)) if attractions is None else attractions.reshape(-1, 2)
         self.pos = positions.astype(np.float64).copy()
         self.vel = np.zeros((n, 2))
         self.radius = np.full(n, walk.radius_m)
@@ -75,6 +80,11 @@ class Crowd:
             self.rng.uniform(margin, g.width - margin, GOAL_CANDIDATES),
             self.rng.uniform(margin, g.depth - margin, GOAL_CANDIDATES),
         ])
+        if len(self.attractions) and self.rng.random() < BOOTH_VISIT_CHANCE:
+            half = GOAL_CANDIDATES // 2
+            picks = self.rng.integers(len(self.attractions), size=half)
+            candidates[:half] = (self.attractions[picks]
+                                 + self.rng.normal(0.0, BOOTH_JITTER_M, size=(half, 2)))
         start = self.pos[i]
         steps = np.linspace(0.0, 1.0, 24)
         samples = start + steps[None, :, None] * (candidates - start)[:, None, :]  # (C, S, 2)

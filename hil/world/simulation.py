@@ -70,7 +70,8 @@ class World:
         people_pos = self._place(scenario.people, scenario.walk.radius_m + 0.15, 0.9,
                                  robot_poses[:, :2], 1.0, rng["placement"], "people")
         self.fleet = Fleet(robot_poses, scenario.base, rng["odometry"])
-        self.crowd = Crowd(people_pos, scenario.walk, self.geometry, rng["walk"])
+        self.crowd = Crowd(people_pos, scenario.walk, self.geometry, rng["walk"],
+                           self._booth_fronts())
         self._t = 0.0
         self._step = 0
         self._ranges: np.ndarray | None = None
@@ -106,6 +107,20 @@ class World:
                                   f"free space (placed {len(placed)}; fewer {key} or less "
                                   "obstacles needed)")
         return np.array(placed, dtype=np.float64).reshape(-1, 2)
+
+    def _booth_fronts(self) -> np.ndarray:
+        """``(A, 2)`` points 0.8 m in front of each open face of each booth [m]."""
+        points = []
+        for ob in self.obstacles:
+            if ob.kind != "booth":
+                continue
+            for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                points.append((ob.x + dx * (ob.size_x / 2 + 0.8),
+                               ob.y + dy * (ob.size_y / 2 + 0.8)))
+        if not points:
+            return np.zeros((0, 2))
+        fronts = np.array(points, dtype=np.float64)
+        return fronts[self.geometry.clearance(fronts) >= self.scenario.walk.radius_m + 0.4]
 
     # --- time ---------------------------------------------------------------------------------
 
