@@ -36,6 +36,7 @@ from firmware_bridge.messages import (
     Capability,
     Command,
     Fault,
+    FaultCode,
     Heartbeat,
     Hello,
     HelloReply,
@@ -135,6 +136,7 @@ class SerialBaseLink:
         self._state = LinkState.DISCONNECTED
         self._stop = threading.Event()
         self._broken = threading.Event()  # a writer saw the port fail
+        self._rehandshake = threading.Event()  # the firmware dropped our session; port is fine
         self._write_lock = threading.Lock()
         self._command_lock = threading.Lock()  # one command in flight
         self._ack_event = threading.Event()
@@ -252,7 +254,7 @@ class SerialBaseLink:
             return True
         self.counters[f"commands_{ack.status.name.lower()}"] += 1
         if ack.status == AckStatus.REJECTED:
-            self._broken.set()  # the firmware lost our session: handshake again
+            self._rehandshake.set()  # the firmware lost our session: handshake again
         return False
 
     def _next_seq(self) -> int:
@@ -312,6 +314,7 @@ class SerialBaseLink:
             self.counters["open_failures"] += 1
             raise _PortGone(f"cannot open: {error}") from None
         self._broken.clear()
+        self._rehandshake.clear()
         with self._write_lock:
             self._port = port
         self._splitter = FrameSplitter()
@@ -356,6 +359,12 @@ class SerialBaseLink:
         while not self._stop.is_set():
             if self._broken.is_set():
                 raise _PortGone(self.last_error or "port failed")
+            if self._rehandshake.is_set():
+                self._rehandshake.clear()
+                self.counters["rehandshakes"] += 1
+                self._set_state(LinkState.CONNECTING)
+                self.firmware = self._handshake(port)
+                self._set_state(LinkState.CONNECTED)
             for message, _ in self._read_messages(port):
                 self._dispatch(message)
 
@@ -389,6 +398,8 @@ class SerialBaseLink:
         if isinstance(message, Odometry | Proximity | Battery | Fault):
             if isinstance(message, Fault):
                 self.counters[f"fault_{message.code.name.lower()}"] += 1
+                if message.code == FaultCode.WATCHDOG:
+                    self._rehandshake.set()  # the firmware ended the session
                 logger.warning(
                     "%s: firmware fault %s: %s", self.name, message.code.name, message.text
                 )

@@ -268,3 +268,19 @@ def test_unacknowledged_commands_are_retried_then_fail(device: PtyFirmware) -> N
         assert link.counters["command_timeouts"] == 1
     finally:
         link.close()
+
+
+def test_link_recovers_the_session_after_a_watchdog_stop(device: PtyFirmware) -> None:
+    """A host whose heartbeat is too slow (0.7 s > 0.5 s watchdog): motors stop, FAULT arrives,
+    the link handshakes again on the same port and commands work once more."""
+    settings = LinkSettings(heartbeat_period_s=0.7, reconnect_min_s=0.02, reconnect_max_s=0.2)
+    link = open_base_link(f"pty://{device.path}", settings)
+    try:
+        assert link.wait_connected(5.0) and link.send(SetVelocity(0.3, 0.0))
+        assert wait_for(lambda: device.core.watchdog_trips >= 1 and not device.core.motors_running)
+        assert wait_for(lambda: link.counters["fault_watchdog"] >= 1)
+        assert wait_for(lambda: link.counters["rehandshakes"] >= 1)
+        assert wait_for(lambda: link.send(SetVelocity(0.1, 0.0)), 3.0)
+        assert link.counters["connects"] == 1  # the port was never reopened
+    finally:
+        link.close()
