@@ -105,17 +105,20 @@ class Crowd:
         n = self.count
         bodies = np.concatenate([self.pos, others])
         radii = np.concatenate([self.radius, other_radius])
-        diff = self.pos[:, None, :] - bodies[None, :, :]  # (N, N+R, 2)
-        dist = np.hypot(diff[..., 0], diff[..., 1])
-        np.fill_diagonal(dist[:, :n], np.inf)
-        inv = 1.0 / np.maximum(dist, 1e-6)
-        cos_ahead = -(diff[..., 0] * direction[:, 0:1] + diff[..., 1] * direction[:, 1:2]) * inv
+        dx = self.pos[:, 0:1] - bodies[:, 0]  # (N, N+R)
+        dy = self.pos[:, 1:2] - bodies[:, 1]
+        near = dx * dx + dy * dy < INTERACTION_M * INTERACTION_M
+        np.fill_diagonal(near[:, :n], False)
+        i, j = np.nonzero(near)  # sparse: only bodies within the interaction range
+        gx, gy = dx[i, j], dy[i, j]
+        dist = np.maximum(np.hypot(gx, gy), 1e-6)
+        cos_ahead = -(gx * direction[i, 0] + gy * direction[i, 1]) / dist
         weight = ANISOTROPY + (1 - ANISOTROPY) * (1 + cos_ahead) / 2
-        gap = np.minimum(dist, INTERACTION_M) - self.radius[:, None] - radii[None, :]
-        magnitude = AGENT_PUSH_MPS2 * np.exp(-gap / AGENT_RANGE_M) * (dist < INTERACTION_M)
-        scale = magnitude * weight * inv
-        force = np.column_stack([(scale * diff[..., 0]).sum(axis=1),
-                                 (scale * diff[..., 1]).sum(axis=1)])
+        magnitude = AGENT_PUSH_MPS2 * np.exp((self.radius[i] + radii[j] - dist) / AGENT_RANGE_M)
+        scale = magnitude * weight / dist
+        force = np.zeros((n, 2))
+        force[:, 0] = np.bincount(i, weights=scale * gx, minlength=n)
+        force[:, 1] = np.bincount(i, weights=scale * gy, minlength=n)
         index, _, d, normal = self.geometry.contacts(self.pos, 1.0)
         near = d < 1.0
         if near.any():

@@ -2,25 +2,33 @@
 
 from __future__ import annotations
 
+import statistics
 import time
 
 from hil.world.scenario import load_scenario
 from hil.world.simulation import World
 
 WARMUP_STEPS = 100
-TIMED_STEPS = 2000
+BLOCKS = 5
+BLOCK_STEPS = 400
 
 
 def step_ms(name: str) -> float:
-    """Mean wall time of one world step [ms], robots driving arcs."""
+    """Median over blocks of the mean wall time of one world step [ms], robots driving arcs.
+
+    The median of several blocks damps other processes' load on a shared machine.
+    """
     world = World(load_scenario(name))
     commands = {r: (0.5, 0.2 if r % 2 else -0.2) for r in world.robot_ids}
     for _ in range(WARMUP_STEPS):
         world.step(commands)
-    start = time.perf_counter()
-    for _ in range(TIMED_STEPS):
-        world.step(commands)
-    return (time.perf_counter() - start) / TIMED_STEPS * 1e3
+    blocks = []
+    for _ in range(BLOCKS):
+        start = time.perf_counter()
+        for _ in range(BLOCK_STEPS):
+            world.step(commands)
+        blocks.append((time.perf_counter() - start) / BLOCK_STEPS * 1e3)
+    return statistics.median(blocks)
 
 
 def proximity_ms(name: str) -> float:
