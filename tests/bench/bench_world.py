@@ -32,13 +32,16 @@ def step_ms(name: str) -> float:
 
 
 def proximity_ms(name: str) -> float:
-    """Mean wall time of reading all robots' proximity rings after a step [ms]."""
+    """Median over blocks of one step plus reading all robots' proximity rings [ms]."""
     world = World(load_scenario(name))
-    start = time.perf_counter()
-    for _ in range(500):
-        world.step({})
-        world.proximity_all()
-    return (time.perf_counter() - start) / 500 * 1e3
+    blocks = []
+    for _ in range(BLOCKS):
+        start = time.perf_counter()
+        for _ in range(BLOCK_STEPS // 2):
+            world.step({})
+            world.proximity_all()
+        blocks.append((time.perf_counter() - start) / (BLOCK_STEPS // 2) * 1e3)
+    return statistics.median(blocks)
 
 
 def run() -> list[tuple[str, float, str, str]]:
