@@ -7,6 +7,10 @@ there.
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -284,3 +288,42 @@ def test_link_recovers_the_session_after_a_watchdog_stop(device: PtyFirmware) ->
         assert link.counters["connects"] == 1  # the port was never reopened
     finally:
         link.close()
+
+
+HOST_SCRIPT = """
+import sys, time
+from firmware_bridge.messages import SetVelocity
+from firmware_bridge.urls import open_base_link
+link = open_base_link(sys.argv[1])
+assert link.wait_connected(10.0)
+assert link.send(SetVelocity(0.3, 0.0))
+print("moving", flush=True)
+while True:
+    if link.counters["rehandshakes"] and link.send(SetVelocity(0.1, 0.0)):
+        print("recovered", flush=True)
+        time.sleep(30)
+    time.sleep(0.05)
+"""
+
+
+def test_a_frozen_host_process_loses_the_base(device: PtyFirmware) -> None:
+    """The real link in a host process frozen by SIGSTOP: no heartbeat, the motors stop; after
+    SIGCONT it handshakes again and drives."""
+    host = subprocess.Popen(
+        [sys.executable, "-c", HOST_SCRIPT, f"pty://{device.path}"],
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=Path(__file__).resolve().parents[1],
+    )
+    try:
+        assert host.stdout is not None and host.stdout.readline().strip() == "moving"
+        assert device.core.motors_running
+        os.kill(host.pid, signal.SIGSTOP)
+        assert wait_for(lambda: not device.core.motors_running, 5.0)
+        assert device.core.watchdog_trips == 1
+        os.kill(host.pid, signal.SIGCONT)
+        assert host.stdout.readline().strip() == "recovered"
+        assert device.core.v == pytest.approx(0.1)
+    finally:
+        host.kill()
+        host.wait(timeout=5)
