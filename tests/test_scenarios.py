@@ -70,3 +70,14 @@ def test_cli_map_writes_a_png(tmp_path: Path) -> None:
     out = tmp_path / "map.png"
     assert main(["hil", "map", "smoke", "--seconds", "5", "--out", str(out)]) == 0
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_people_that_cannot_be_placed_fail_before_anything_starts(tmp_path: Path) -> None:
+    from hil.world.simulation import World
+
+    path = tmp_path / "cramped.toml"
+    path.write_text("people = 4\nrobots = 0\n[venue]\nwidth_m = 5\ndepth_m = 5\n"
+                    "[[obstacles]]\nkind = \"booth\"\nx = 2.5\ny = 2.5\nsize_x = 4.0\nsize_y = 4.0\n")
+    scenario = load_scenario(str(path))  # 9 m^2 of floor: passes the area check
+    with pytest.raises(ConfigError, match="people: cannot place 4 people"):
+        World(scenario)
