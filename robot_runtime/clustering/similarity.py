@@ -154,7 +154,7 @@ class AttributeSpace:
 
     def __init__(
         self,
-        conflict_penalty: float = 2.0,
+        conflict_penalty: float = 4.0,
         near_color: float = 0.0,
         weights: Mapping[str, float] | None = None,
     ) -> None:

@@ -26,16 +26,16 @@ class ClusteringConfig(Section):
         description="Paper mode: cosine above which a description joins a cluster",
     )
     hybrid_threshold: float = Field(
-        0.55, ge=-5, le=5, description="Hybrid mode: combined score above which a track joins"
+        1.3, ge=-5, le=5, description="Hybrid mode: combined score above which a track joins"
     )
     attribute_weight: float = Field(
         1.0, ge=0, le=10, description="Hybrid mode: weight of attribute agreement vs cosine"
     )
     conflict_penalty: float = Field(
-        2.0, ge=0, le=20, description="Hybrid: agreement of a conflicting colour slot is -this"
+        4.0, ge=0, le=20, description="Hybrid: agreement of a conflicting colour slot is -this"
     )
     consolidate_threshold: float = Field(
-        0.55, ge=-5, le=5, description="Hybrid: score above which consolidation merges clusters"
+        1.2, ge=-5, le=5, description="Hybrid: score above which consolidation merges clusters"
     )
     consolidate_every_s: float = Field(
         30.0, ge=0, le=3600, description="Period of the fragment-merging pass (0: off) [s]"

@@ -120,7 +120,7 @@ class QueryEngine:
         embed: Callable[[list[str]], np.ndarray],
         parse: Callable[[str], PersonAttributes],
         attribute_weight: float = 2.0,
-        conflict_penalty: float = 2.0,
+        conflict_penalty: float = 4.0,
         refresh_s: float = 1.0,
         max_query_chars: int = MAX_QUERY_CHARS,
         clock: Callable[[], float] = time.monotonic,

@@ -1,0 +1,179 @@
+"""The clustering engine in both modes: tracks, thresholds, cannot-links, consolidation, swarm
+folding, restart from records, bounds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robot_runtime.attributes import PersonAttributes as PA
+from robot_runtime.clustering.engine import ClusterEngine
+from robot_runtime.config.clustering import ClusteringConfig
+from robot_runtime.errors import InputError
+from robot_runtime.summaries import ConsensusSummarizer
+from tests.clustering_fakes import bag_embed, observation
+
+GREEN = PA(presentation="woman", upper_type="t-shirt", upper_color="green",
+           lower_type="jeans", lower_color="blue")
+RED = PA(presentation="woman", upper_type="t-shirt", upper_color="red",
+         lower_type="jeans", lower_color="blue")
+
+
+def engine(mode: str = "hybrid", robot: str = "r1", **overrides: object) -> ClusterEngine:
+    config = ClusteringConfig(mode=mode, **overrides)  # type: ignore[arg-type]
+    return ClusterEngine(config, robot, bag_embed, ConsensusSummarizer(), summary_debounce_s=2.0)
+
+
+@pytest.mark.parametrize("mode", ["paper", "hybrid"])
+def test_a_track_stays_in_its_cluster(mode: str) -> None:
+    e = engine(mode)
+    first = e.assign(observation(1, GREEN, track_id=7))
+    second = e.assign(observation(2, GREEN, track_id=7, text="someone"))
+    assert first.created and first.cluster_id == "r1:c1"
+    assert second.cluster_id == "r1:c1" and second.reason == "track"
+    assert second.changed[-1].member_count == 2
+
+
+@pytest.mark.parametrize("mode", ["paper", "hybrid"])
+def test_a_new_track_with_the_same_description_joins(mode: str) -> None:
+    e = engine(mode)
+    e.assign(observation(1, GREEN, track_id=1))
+    result = e.assign(observation(2, GREEN, track_id=2, t=50.0, frame=50))
+    assert (result.cluster_id, result.reason) == ("r1:c1", "matched")
+
+
+def test_hybrid_separates_a_colour_conflict_that_cosine_would_merge() -> None:
+    text_a = "a woman in a green t-shirt and blue jeans"
+    text_b = "a woman in a red t-shirt and blue jeans"
+    paper, hybrid = engine("paper", threshold=0.7), engine("hybrid")
+    for e in (paper, hybrid):
+        e.assign(observation(1, GREEN, track_id=1, text=text_a))
+        e.assign(observation(2, RED, track_id=2, text=text_b, t=30.0, frame=30))
+    assert len(paper) == 1  # bag-of-words cosine of the two sentences is high
+    assert len(hybrid) == 2
+
+
+def test_co_visible_tracks_never_share_a_cluster() -> None:
+    e = engine("hybrid")
+    a = e.assign(observation(1, GREEN, track_id=1, frame=10), frozenset({2}))
+    b = e.assign(observation(2, GREEN, track_id=2, frame=10), frozenset({1}))
+    assert a.cluster_id != b.cluster_id
+    assert e.consolidate(100.0).merges == ()  # and consolidation keeps them apart
+    p = engine("paper")
+    p.assign(observation(1, GREEN, track_id=1, frame=10), frozenset({2}))
+    assert p.assign(observation(2, GREEN, track_id=2, frame=10), frozenset({1})).reason == "matched"
+
+
+def test_consolidation_merges_fragments_and_follows_merges() -> None:
+    # A high online threshold leaves fragments; consolidation (lower threshold) merges them.
+    e = engine("hybrid", hybrid_threshold=3.0, consolidate_threshold=1.2)
+    for seq, track in ((1, 1), (2, 2), (3, 3)):
+        e.assign(observation(seq, GREEN, track_id=track, t=seq * 10.0, frame=seq * 10))
+    e.assign(observation(4, RED, track_id=4, t=40.0, frame=40))
+    assert len(e) == 4
+    update = e.consolidate(now=50.0)
+    assert len(e) == 2
+    assert sorted((m.absorbed, m.into) for m in update.merges) == [
+        ("r1:c2", "r1:c1"), ("r1:c3", "r1:c1")
+    ]
+    assert [m.seq for m in update.merges] == [1, 2] and update.merges[0].origin == "r1"
+    assert e.resolve("r1:c3") == "r1:c1"
+    assert e.record("r1:c1").member_count == 3  # type: ignore[union-attr]
+    later = e.assign(observation(5, GREEN, track_id=3, t=60.0, frame=60))
+    assert later.cluster_id == "r1:c1" and later.reason == "track"
+
+
+def test_tick_consolidates_on_its_period_and_refreshes_summaries() -> None:
+    e = engine("hybrid", hybrid_threshold=3.0, consolidate_threshold=1.2, consolidate_every_s=30)
+    e.assign(observation(1, GREEN, track_id=1, t=0.0))
+    e.assign(observation(2, GREEN, track_id=2, t=1.0))
+    assert e.tick(5.0).merges == ()  # first tick starts the period
+    assert e.tick(20.0).merges == ()
+    update = e.tick(40.0)
+    assert len(update.merges) == 1 and len(e) == 1
+
+
+def test_summary_is_debounced_in_hybrid_and_immediate_in_paper() -> None:
+    vague = PA(upper_color="green")
+    for mode, expect_now in (("hybrid", False), ("paper", True)):
+        e = engine(mode, threshold=0.0, hybrid_threshold=-5.0)
+        e.assign(observation(1, vague, track_id=1, t=0.0))
+        e.assign(observation(2, GREEN, track_id=1, t=0.5))
+        e.assign(observation(3, GREEN, track_id=1, t=1.0))
+        summary = e.record("r1:c1").summary  # type: ignore[union-attr]
+        assert ("jeans" in summary) is expect_now, mode
+        e.tick(10.0)
+        assert "jeans" in e.record("r1:c1").summary  # type: ignore[union-attr]
+
+
+def test_a_contradicting_view_breaks_the_track() -> None:
+    e = engine("hybrid", track_break_score=0.0)
+    other = PA(presentation="man", upper_type="hoodie", upper_color="red", lower_type="shorts",
+               lower_color="white")
+    e.assign(observation(1, GREEN, track_id=1, text="a woman in a green t-shirt"))
+    moved = e.assign(observation(2, other, track_id=1, text="a man in a red hoodie"))
+    assert moved.created and len(e) == 2
+
+
+def test_merge_remote_joins_the_same_person_and_is_idempotent() -> None:
+    mine, peer = engine(robot="r1"), engine(robot="r0")
+    mine.assign(observation(1, GREEN, track_id=1))
+    members = [observation(1, GREEN, track_id=5, origin="r0", t=3.0)]
+    remote = peer.assign(members[0]).changed[-1]  # "r0:c1" < "r1:c1": the remote id survives
+    first = mine.merge_remote(remote, members, now=10.0)
+    assert first.cluster_id == "r0:c1" and [(m.absorbed, m.into) for m in first.merges] == [
+        ("r1:c1", "r0:c1")
+    ]
+    again = mine.merge_remote(remote, members, now=11.0)
+    assert again.reason == "known" and again.merges == ()
+    assert mine.record("r0:c1").member_count == 2  # type: ignore[union-attr]
+    assert mine.record("r0:c1").robots == frozenset({"r0", "r1"})  # type: ignore[union-attr]
+
+
+def test_merge_remote_keeps_a_different_person_apart() -> None:
+    mine, peer = engine(robot="r1"), engine(robot="r2")
+    mine.assign(observation(1, GREEN, track_id=1))
+    members = [observation(1, RED, track_id=5, origin="r2", text="a man in red shorts")]
+    result = mine.merge_remote(peer.assign(members[0]).changed[-1], members, now=5.0)
+    assert result.created and result.cluster_id == "r2:c1" and len(mine) == 2
+
+
+def test_load_rebuilds_state_and_continues_ids() -> None:
+    first = engine()
+    obs = [observation(1, GREEN, track_id=1), observation(2, RED, track_id=2, t=9.0)]
+    for o in obs:
+        first.assign(o)
+    records = first.records()
+    members = {"r1:c1": [obs[0]], "r1:c2": [obs[1]]}
+    second = engine()
+    second.load(records, members)
+    assert len(second) == 2
+    assert second.assign(observation(3, RED, track_id=2, t=20.0)).cluster_id == "r1:c2"
+    fresh = second.assign(observation(4, PA(upper_color="yellow", lower_type="shorts"),
+                                      track_id=9, t=21.0, text="yellow shorts"))
+    assert fresh.cluster_id == "r1:c3"
+    assert second.assign(obs[0]).reason == "duplicate"
+
+
+def test_state_stays_bounded() -> None:
+    e = engine(max_clusters=40, max_tracks=64, max_links_per_track=4, recent_descriptions=3)
+    rng = np.random.default_rng(0)
+    colors = ("red", "green", "blue", "yellow", "white", "black", "orange", "pink")
+    for seq in range(3000):
+        attrs = PA(upper_color=colors[int(rng.integers(8))],
+                   lower_color=colors[int(rng.integers(8))])
+        co = frozenset(int(x) for x in rng.integers(0, 5000, size=6))
+        e.assign(observation(seq, attrs, track_id=seq, text=f"person {seq}"), co)
+        if seq % 500 == 0:
+            e.consolidate(float(seq))
+    stats = e.stats()
+    assert stats["clusters"] <= 40 and stats["tracks"] <= 64
+    assert all(len(s.recent) <= 3 for s in e._clusters.values())
+    assert all(len(s.tracks) <= 64 for s in e._clusters.values())
+
+
+def test_bad_embedding_is_input_error() -> None:
+    e = engine()
+    bad = observation(1, GREEN, track_id=1, embedding=np.array([np.nan, 1.0], np.float32))
+    with pytest.raises(InputError, match="finite"):
+        e.assign(bad)

@@ -1,0 +1,86 @@
+"""``tdsp query``: against a running socket server, JSON and table output, bad input."""
+
+from __future__ import annotations
+
+import io
+import json
+import shutil
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from robot_runtime.cli import main
+from robot_runtime.perception.textparse import parse_attributes
+from robot_runtime.query.engine import QueryEngine
+from robot_runtime.query.server import QueryServer
+from robot_runtime.query.service import QueryService
+from storage.reader import StoreReader
+from tests.clustering_fakes import JPEG_1PX, bag_embed, build_store
+
+
+@pytest.fixture()
+def socket_path() -> Iterator[tuple[str, dict[str, str]]]:
+    folder = Path(tempfile.mkdtemp(prefix="tdsp-c-", dir="/tmp"))
+    clusters = build_store(folder / "store.sqlite")
+    reader = StoreReader.open_readonly(folder / "store.sqlite")
+    service = QueryService(reader, QueryEngine(reader, bag_embed, parse_attributes))
+    with QueryServer(folder / "q.sock", service) as server:
+        yield str(server.path), clusters
+    reader.close()
+    shutil.rmtree(folder, ignore_errors=True)
+
+
+def test_json_output_and_image(
+    socket_path: tuple[str, dict[str, str]], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path, clusters = socket_path
+    image = tmp_path / "best.jpg"
+    code = main(["query", "a lady with a green t-shirt", "--socket", path, "--k", "3", "--json",
+                 "--image", str(image)])
+    assert code == 0
+    hits = json.loads(capsys.readouterr().out)
+    assert len(hits) == 3
+    assert set(hits[0]) == {"cluster_id", "score", "summary", "members", "robots",
+                            "explanation", "thumbnail"}
+    assert hits[0]["cluster_id"] == clusters["green"]
+    assert hits[0]["thumbnail"] == {"bytes": len(JPEG_1PX), "path": str(image)}
+    assert image.read_bytes() == JPEG_1PX
+
+
+def test_table_output(socket_path: tuple[str, dict[str, str]],
+                      capsys: pytest.CaptureFixture[str]) -> None:
+    path, clusters = socket_path
+    assert main(["query", "a person with red shirt and black skirt", "--socket", path]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    assert lines[0].split()[:3] == ["#", "score", "seen"]
+    assert clusters["red"] in lines[1] and "matches:" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "stdin", "message"),
+    [
+        (["query", "!!! ???"], "", "no words"),
+        (["query", "-"], "x" * 10_000_000, "too long"),
+        (["query", "a man", "--k", "0"], "", "--k"),
+        (["query", "a man", "--socket", "/tmp/tdsp-none/q.sock"], "", "no query server"),
+        (["query", "a man", "--db", "/tmp/tdsp-none/store.sqlite"], "", "no such store file"),
+    ],
+)
+def test_bad_input_is_a_clear_error(
+    argv: list[str], stdin: str, message: str, capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setattr("sys.stdin", io.StringIO(stdin))
+    assert main(argv) == 1
+    assert message in capsys.readouterr().err
+
+
+def test_db_mode_reads_a_foreign_file_as_an_error(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    junk = tmp_path / "junk.sqlite"
+    junk.write_bytes(b"not a database at all" * 100)
+    assert main(["query", "a man", "--db", str(junk)]) == 1
+    assert "junk.sqlite" in capsys.readouterr().err

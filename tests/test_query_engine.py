@@ -1,0 +1,95 @@
+"""Query ranking over a real store: the right person first, explanations, bad input."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from robot_runtime.clock import ManualClock
+from robot_runtime.errors import InputError
+from robot_runtime.perception.textparse import parse_attributes
+from robot_runtime.query.engine import QueryEngine
+from storage.reader import StoreReader
+from tests.clustering_fakes import PEOPLE, bag_embed, build_store
+
+
+@pytest.fixture()
+def store(tmp_path: Path) -> tuple[StoreReader, dict[str, str]]:
+    clusters = build_store(tmp_path / "store.sqlite")
+    reader = StoreReader.open_readonly(tmp_path / "store.sqlite")
+    yield reader, clusters
+    reader.close()
+
+
+def make_engine(reader: StoreReader, clock: ManualClock | None = None) -> QueryEngine:
+    clock = clock or ManualClock()
+    return QueryEngine(reader, bag_embed, parse_attributes, clock=clock.now)
+
+
+def test_clusters_are_one_per_person(store: tuple[StoreReader, dict[str, str]]) -> None:
+    reader, clusters = store
+    assert len(set(clusters.values())) == len(PEOPLE) == len(reader.clusters())
+
+
+@pytest.mark.parametrize(
+    ("text", "person"),
+    [
+        ("a lady with a green t-shirt", "green"),
+        ("a person with red shirt and black skirt", "red"),
+        ("a person with a black outfit", "black"),
+        ("guy in a grey tee and jeans", "gray"),
+    ],
+)
+def test_the_right_person_ranks_first(
+    store: tuple[StoreReader, dict[str, str]], text: str, person: str
+) -> None:
+    reader, clusters = store
+    hits = make_engine(reader).query(text, k=3)
+    assert hits[0].cluster_id == clusters[person]
+    assert hits[0].score > hits[1].score
+
+
+def test_explanation_and_fields(store: tuple[StoreReader, dict[str, str]]) -> None:
+    reader, clusters = store
+    hits = make_engine(reader).query("a lady with a green t-shirt", k=5)
+    best = hits[0].to_json()
+    assert "upper_color=green" in best["explanation"]["matched"]  # type: ignore[index]
+    assert best["members"] == 3 and best["robots"] == ["r1"]
+    pink = next(h for h in hits if h.cluster_id == clusters["pink"])
+    assert "upper_color: asked green, seen pink" in pink.explanation()["conflicted"]
+
+
+@pytest.mark.parametrize(
+    ("text", "k", "message"),
+    [
+        ("?!... ,;", 5, "no words"),
+        ("   ", 5, "no words"),
+        ("x" * 10_000, 5, "too long"),
+        ("a man", 0, "k: expected"),
+        ("a man", 1000, "k: expected"),
+    ],
+)
+def test_bad_queries_are_input_errors(
+    store: tuple[StoreReader, dict[str, str]], text: str, k: int, message: str
+) -> None:
+    with pytest.raises(InputError, match=message):
+        make_engine(store[0]).query(text, k=k)
+
+
+def test_snapshot_refreshes_after_refresh_s(tmp_path: Path) -> None:
+    from robot_runtime.config.store import StoreConfig
+    from storage.store import Store
+    from tests.clustering_fakes import observation
+
+    path = tmp_path / "s.sqlite"
+    clock = ManualClock()
+    with Store.open(path, StoreConfig(), "r1") as writer:
+        reader = StoreReader.open_readonly(path)
+        engine = make_engine(reader, clock)
+        assert engine.query("a man in black") == []
+        writer.add_observation(observation(writer.next_seq(), PEOPLE["black"], track_id=1), "r1:c1")
+        assert engine.query("a man in black") == []  # cached snapshot
+        clock.advance(2.0)
+        assert [h.cluster_id for h in engine.query("a man in black")] == ["r1:c1"]
+        reader.close()
