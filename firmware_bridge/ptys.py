@@ -80,3 +80,32 @@ class PtyFirmware:
     def replug(self) -> PtyFirmware:
         """The cable goes back in: a new pty at the same path, the same firmware core."""
         return self.plug()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m firmware_bridge.ptys PATH``: serve the reference firmware at PATH until ^C."""
+    import argparse
+    import logging
+
+    from firmware_bridge.firmware import FirmwareSettings
+
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument("path", help="where the device appears, e.g. /tmp/tdsp-base")
+    parser.add_argument("--watchdog", type=float, default=0.5, help="watchdog time [s]")
+    parser.add_argument("--baud", type=int, default=0, help="emulated line rate (0: unlimited)")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO)
+    core = FirmwareCore(FirmwareSettings(watchdog_s=args.watchdog))
+    bytes_per_s = args.baud / 10 if args.baud else None
+    with PtyFirmware(args.path, core=core, bytes_per_s=bytes_per_s) as device:
+        print(f"reference firmware at {device.path} -> {device.slave_name}; ^C to stop", flush=True)
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -327,3 +327,16 @@ def test_a_frozen_host_process_loses_the_base(device: PtyFirmware) -> None:
     finally:
         host.kill()
         host.wait(timeout=5)
+
+
+def test_tdsp_base_probe(
+    device: PtyFirmware, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from robot_runtime.cli import main
+
+    assert main(["base", "probe", "--url", f"pty://{device.path}", "--seconds", "0.3"]) == 0
+    out = capsys.readouterr().out
+    assert "protocol 1, capabilities 0x1F, watchdog 500 ms" in out and "Odometry x" in out
+    absent = ["--url", f"pty://{tmp_path}/absent", "--seconds", "0", "--timeout", "0.3"]
+    assert main(["base", "probe", *absent]) == 1
+    assert "no handshake within 0.3 s" in capsys.readouterr().err
