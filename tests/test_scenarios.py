@@ -76,8 +76,8 @@ def test_people_that_cannot_be_placed_fail_before_anything_starts(tmp_path: Path
     from hil.world.simulation import World
 
     path = tmp_path / "cramped.toml"
-    path.write_text("people = 4\nrobots = 0\n[venue]\nwidth_m = 5\ndepth_m = 5\n"
-                    "[[obstacles]]\nkind = \"booth\"\nx = 2.5\ny = 2.5\nsize_x = 4.0\nsize_y = 4.0\n")
+    path.write_text("people = 4\nrobots = 0\n[venue]\nwidth_m = 5\ndepth_m = 5\n[[obstacles]]\n"
+                    "kind = \"booth\"\nx = 2.5\ny = 2.5\nsize_x = 4.0\nsize_y = 4.0\n")
     scenario = load_scenario(str(path))  # 9 m^2 of floor: passes the area check
     with pytest.raises(ConfigError, match="people: cannot place 4 people"):
         World(scenario)
