@@ -37,8 +37,8 @@ def run_probe(args: argparse.Namespace) -> int:
     try:
         wait = getattr(link, "wait_connected", None)
         if wait is not None and not wait(args.timeout):
-            stats = getattr(link, "stats", dict)()
-            raise LinkError(f"{url}: no handshake within {args.timeout:g} s ({stats.get('last_error')})")
+            reason = getattr(link, "stats", dict)().get("last_error")
+            raise LinkError(f"{url}: no handshake within {args.timeout:g} s ({reason})")
         firmware = getattr(link, "firmware", None)
         if firmware is not None:
             print(
