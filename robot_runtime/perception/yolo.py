@@ -46,8 +46,8 @@ class Letterbox:
         out = boxes.astype(np.float64, copy=True)
         out[:, [0, 2]] = (out[:, [0, 2]] - self.left) / self.scale
         out[:, [1, 3]] = (out[:, [1, 3]] - self.top) / self.scale
-        np.clip(out[:, [0, 2]], 0.0, float(self.width), out=out[:, [0, 2]])
-        np.clip(out[:, [1, 3]], 0.0, float(self.height), out=out[:, [1, 3]])
+        out[:, [0, 2]] = np.clip(out[:, [0, 2]], 0.0, float(self.width))
+        out[:, [1, 3]] = np.clip(out[:, [1, 3]], 0.0, float(self.height))
         return out
 
 
