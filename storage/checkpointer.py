@@ -5,7 +5,10 @@ then copies megabytes back into the database and fsyncs it (tens of milliseconds
 land in the perception loop. The writer turns ``wal_autocheckpoint`` off and this thread, with its
 own connection, runs ``PRAGMA wal_checkpoint(PASSIVE)`` when the WAL has grown past a threshold.
 A passive checkpoint never blocks the writer or readers: it copies what it can and leaves the
-rest for next time. Started by :meth:`storage.store.Store.open`, stopped by ``close``.
+rest for next time. The WAL restarts from its beginning only once a checkpoint has caught up with
+the writer, which happens in the writer's pauses; a writer that never pauses (a bulk load, the
+soak test) starves it, so the writer checkpoints itself when the WAL passes its hard limit
+(:meth:`storage.store.Store.commit`). Started by ``Store.open``, stopped by ``Store.close``.
 """
 
 from __future__ import annotations
@@ -46,7 +49,8 @@ class Checkpointer:
             self._thread.join(timeout=10)
             self._thread = None
 
-    def _wal_bytes(self) -> int:
+    def wal_bytes(self) -> int:
+        """Current size of the WAL file [bytes] (0 when absent)."""
         try:
             return self._wal.stat().st_size
         except FileNotFoundError:
@@ -60,7 +64,7 @@ class Checkpointer:
             return
         try:
             while not self._stop.wait(self._interval_s):
-                if self._wal_bytes() < self._threshold:
+                if self.wal_bytes() < self._threshold:
                     continue
                 try:
                     conn.execute("PRAGMA wal_checkpoint(PASSIVE)").fetchone()

@@ -45,6 +45,7 @@ class EvictionReport:
     merges_pruned: int = 0
     bytes_before: int = 0  # used database bytes (pages in use * page size)
     bytes_after: int = 0
+    evicted_ids: tuple[str, ...] = ()  # the clusters evicted, so callers can forget them too
 
 
 def diverse_subset(

@@ -58,7 +58,9 @@ def apply_bounds(
     free = conn.execute("PRAGMA freelist_count").fetchone()[0]
     if free > pages // 2:  # give space back only after a big shrink; reuse otherwise
         conn.execute(f"PRAGMA incremental_vacuum({free - pages // 4})")
-    report = EvictionReport(trimmed, thumbs, evicted, pruned, before, used_bytes(conn))
+    report = EvictionReport(
+        trimmed, thumbs, len(evicted), pruned, before, used_bytes(conn), tuple(evicted)
+    )
     if evicted or pruned:
         logger.info("store bounds: %s", report)
     return report
@@ -113,13 +115,15 @@ def _drop_thumbnails(conn: sqlite3.Connection, keep: int) -> int:
     return dropped
 
 
-def _evict_clusters(conn: sqlite3.Connection, config: StoreConfig, protect: frozenset[str]) -> int:
+def _evict_clusters(
+    conn: sqlite3.Connection, config: StoreConfig, protect: frozenset[str]
+) -> list[str]:
     """Evict whole clusters, stalest small ones first, when over the cluster or byte bound."""
     count = conn.execute("SELECT count(*) FROM clusters").fetchone()[0]
     used = used_bytes(conn)
     over_bytes = used > config.max_db_bytes
     if count <= config.max_clusters and not over_bytes:
-        return 0
+        return []
     rows = conn.execute(
         "SELECT cluster_id, last_seen, member_count, kept_bytes FROM clusters"
     ).fetchall()
@@ -140,7 +144,7 @@ def _evict_clusters(conn: sqlite3.Connection, config: StoreConfig, protect: froz
     )
     conn.executemany("DELETE FROM cluster_aliases WHERE cluster_id = ?", [(c,) for c in doomed])
     conn.executemany("DELETE FROM clusters WHERE cluster_id = ?", [(c,) for c in doomed])
-    return len(doomed)
+    return doomed
 
 
 def _prune_merges(conn: sqlite3.Connection, limit: int) -> int:

@@ -16,8 +16,8 @@ power cut may lose the last transactions but never corrupts the file.
 from __future__ import annotations
 
 import logging
-import math
 import sqlite3
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -26,7 +26,7 @@ from typing import TypeVar
 from robot_runtime.config.store import StoreConfig
 from robot_runtime.errors import InputError, StoreError
 from robot_runtime.types import ClusterRecord, MergeRecord, Observation
-from storage import codec
+from storage import writes
 from storage.checkpointer import Checkpointer
 from storage.eviction import EvictionReport
 from storage.merging import apply_merge
@@ -55,44 +55,18 @@ class StoreFullError(StoreError):
 
 
 def _check_file(path: Path) -> None:
-    if not path.exists() or path.stat().st_size == 0:
-        return
-    with path.open("rb") as handle:
-        header = handle.read(len(_SQLITE_MAGIC))
+    """Refuse a path that is not a file, or a file without the SQLite header, before SQLite."""
+    try:
+        if path.is_dir():
+            raise StoreError(f"{path}: is a directory, expected a store file")
+        if not path.exists() or path.stat().st_size == 0:
+            return
+        with path.open("rb") as handle:
+            header = handle.read(len(_SQLITE_MAGIC))
+    except OSError as error:
+        raise StoreError(f"{path}: cannot read: {error}") from None
     if header != _SQLITE_MAGIC:
         raise StoreError(f"{path}: not an SQLite database (corrupt or foreign file)")
-
-
-def _observation_row(obs: Observation, cluster_id: str, dtype: str, max_thumb: int) -> tuple:
-    if len(obs.box) != 4 or not all(math.isfinite(v) for v in obs.box):
-        raise InputError(f"observation {obs.obs_id}: box must be 4 finite numbers, got {obs.box}")
-    if not math.isfinite(obs.t):
-        raise InputError(f"observation {obs.obs_id}: time must be finite, got {obs.t}")
-    try:
-        blob, scale = codec.encode_embedding(obs.embedding, dtype)
-    except ValueError as error:
-        raise InputError(f"observation {obs.obs_id}: {error}") from None
-    thumbnail = obs.thumbnail if obs.thumbnail and len(obs.thumbnail) <= max_thumb else None
-    x1, y1, x2, y2 = obs.box
-    return (
-        obs.obs_id,
-        obs.origin,
-        int(obs.seq),
-        cluster_id,
-        int(obs.track_id),
-        float(obs.t),
-        int(obs.frame),
-        x1,
-        y1,
-        x2,
-        y2,
-        obs.text,
-        codec.encode_attributes(obs.attributes),
-        blob,
-        scale,
-        float(obs.confidence),
-        thumbnail,
-    )
 
 
 class Store(StoreReader):
@@ -107,7 +81,9 @@ class Store(StoreReader):
         self._next_seq = 1
         self._since_enforce = 0
         self.thumbnails_refused = 0  # thumbnails over ``max_thumbnail_bytes``, not stored
-        self._checkpointer = Checkpointer(path, wal_limit_bytes(config.max_db_bytes) // 2)
+        self._evicted: deque[str] = deque(maxlen=config.max_clusters)
+        self._wal_limit = wal_limit_bytes(config.max_db_bytes)
+        self._checkpointer = Checkpointer(path, self._wal_limit // 2)
 
     # ---- lifecycle -----------------------------------------------------------------------
 
@@ -122,8 +98,11 @@ class Store(StoreReader):
         if not robot_id:
             raise StoreError("robot_id must not be empty")
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         _check_file(path)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise StoreError(f"{path}: cannot create its directory: {error}") from None
         try:
             conn = sqlite3.connect(str(path), isolation_level=None, check_same_thread=False)
         except sqlite3.Error as error:
@@ -155,7 +134,7 @@ class Store(StoreReader):
             "wal_autocheckpoint = 0",  # the Checkpointer thread does it
             "foreign_keys = ON",
             f"busy_timeout = {_BUSY_TIMEOUT_MS}",
-            f"journal_size_limit = {wal_limit_bytes(self._config.max_db_bytes)}",
+            f"journal_size_limit = {self._wal_limit}",
             f"max_page_count = {cap_pages}",
         ):
             conn.execute(f"PRAGMA {pragma}")
@@ -263,152 +242,36 @@ class Store(StoreReader):
         if origin == self._robot_id and seq >= self._next_seq:
             self._next_seq = seq + 1
 
-    # ---- observations --------------------------------------------------------------------
+    # ---- writes ----------------------------------------------------------------------------
 
     def add_observation(self, obs: Observation, cluster_id: str) -> None:
         """Store one observation as a member of ``cluster_id`` (see :meth:`add_observations`)."""
-        self.add_observations([(obs, cluster_id)])
+        self.commit(observations=[(obs, cluster_id)])
 
     def add_observations(self, items: Sequence[tuple[Observation, str]]) -> None:
-        """Store observations in one transaction; an already stored ``obs_id`` is ignored.
+        """Store observations in one transaction; an ``obs_id`` already held is skipped.
 
         A cluster id that was merged away lands in the cluster that absorbed it. A cluster the
         store does not know yet is created from the observation (summary = its text) until the
-        clustering core puts the real record. Per cluster the store keeps ``first_seen``,
-        ``last_seen``, ``robots`` and ``member_count >= kept observations`` up to date, bumping
-        ``revision``. Thumbnails over ``max_thumbnail_bytes`` are not stored.
+        clustering core puts the real record. Each touched cluster gets ``member_count`` + its
+        new members, ``first_seen``/``last_seen`` and ``robots`` widened, ``revision`` + 1.
+        Thumbnails over ``max_thumbnail_bytes`` are not stored (``thumbnails_refused`` counts).
 
         Raises:
-            InputError: an observation with a malformed box, time or embedding.
-            StoreFullError: the store stayed full after evicting.
+            InputError: an observation with a malformed box, time or embedding (nothing stored).
+            StoreFullError: the store stayed full after enforcing its bounds.
             StoreError: any other SQLite failure (nothing of the batch is stored).
         """
-        if not items:
-            return
-        dtype, max_thumb = self._config.embedding_dtype, self._config.max_thumbnail_bytes
-        prepared = [(obs, _observation_row(obs, cid, dtype, max_thumb)) for obs, cid in items]
-        self.thumbnails_refused += sum(
-            1 for obs, row in prepared if obs.thumbnail and row[16] is None
-        )
-        self._write(
-            "add_observations",
-            lambda conn: self._insert(conn, prepared),
-            protect=frozenset(cid for _, cid in items),
-        )
-        self._since_enforce += len(items)
-        if self._since_enforce >= self._config.enforce_every:
-            self.enforce_bounds()
-
-    def _insert(self, conn: sqlite3.Connection, prepared: list[tuple[Observation, tuple]]) -> None:
-        aliases: dict[str, str] = {}
-        by_cluster: dict[str, list[Observation]] = {}
-        rows = []
-        for obs, row in prepared:
-            original = row[3]
-            if original not in aliases:
-                hit = conn.execute(
-                    "SELECT cluster_id FROM cluster_aliases WHERE alias = ?", (original,)
-                ).fetchone()
-                aliases[original] = hit[0] if hit else original
-            target = aliases[original]
-            by_cluster.setdefault(target, []).append(obs)
-            rows.append(row[:3] + (target,) + row[4:])
-        for cluster_id, members in by_cluster.items():
-            self._ensure_cluster(conn, cluster_id, members[0])
-        conn.executemany(
-            "INSERT OR IGNORE INTO observations (obs_id, origin, seq, cluster_id, track_id, t, "
-            "frame, x1, y1, x2, y2, text, attributes, embedding, embedding_scale, confidence, "
-            "thumbnail) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            rows,
-        )
-        for cluster_id, members in by_cluster.items():
-            self._touch_cluster(conn, cluster_id, members)
-        top: dict[str, int] = {}
-        for obs, _ in prepared:
-            top[obs.origin] = max(top.get(obs.origin, 0), int(obs.seq))
-        for origin, seq in top.items():
-            self._note_origin(conn, origin, seq)
-
-    def _ensure_cluster(self, conn: sqlite3.Connection, cluster_id: str, obs: Observation) -> None:
-        blob, scale = codec.encode_embedding(obs.embedding, self._config.embedding_dtype)
-        conn.execute(
-            "INSERT OR IGNORE INTO clusters (cluster_id, summary, embedding, embedding_scale, "
-            "attribute_votes, member_count, first_seen, last_seen, robots, revision) "
-            "VALUES (?, ?, ?, ?, ?, 0, ?, ?, '[]', 0)",
-            (
-                cluster_id,
-                obs.text,
-                blob,
-                scale,
-                codec.encode_votes(codec.votes_from_attributes(obs.attributes)),
-                obs.t,
-                obs.t,
-            ),
-        )
-
-    def _touch_cluster(
-        self, conn: sqlite3.Connection, cluster_id: str, members: list[Observation]
-    ) -> None:
-        robots_text = conn.execute(
-            "SELECT robots FROM clusters WHERE cluster_id = ?", (cluster_id,)
-        ).fetchone()[0]
-        robots = codec.decode_robots(robots_text) | {m.origin for m in members}
-        conn.execute(
-            "UPDATE clusters SET member_count = max(member_count, kept_count), "
-            "first_seen = min(first_seen, ?), last_seen = max(last_seen, ?), robots = ?, "
-            "revision = revision + 1 WHERE cluster_id = ?",
-            (
-                min(m.t for m in members),
-                max(m.t for m in members),
-                codec.encode_robots(robots),
-                cluster_id,
-            ),
-        )
-
-    # ---- clusters and merges ----------------------------------------------------------------
+        self.commit(observations=items)
 
     def put_cluster(self, record: ClusterRecord) -> None:
         """Insert or replace a cluster record as decided by the clustering core.
 
-        The stored revision becomes ``max(record.revision, stored revision + 1)``. A record for
-        a cluster that was merged away is ignored (its members already live in the absorber);
-        the store's member bookkeeping (kept counts, bytes) is untouched.
+        Everything of the record is stored as given, except the revision, which becomes
+        ``max(record.revision, stored revision + 1)``. A record for a cluster that was merged
+        away is ignored (its members already live in the absorber).
         """
-        if self.resolve(record.cluster_id) != record.cluster_id:
-            logger.debug("put_cluster %s ignored: it was merged away", record.cluster_id)
-            return
-        try:
-            blob, scale = codec.encode_embedding(record.embedding, self._config.embedding_dtype)
-        except ValueError as error:
-            raise InputError(f"cluster {record.cluster_id}: {error}") from None
-        values = (
-            record.cluster_id,
-            record.summary,
-            blob,
-            scale,
-            codec.encode_votes(record.attribute_votes),
-            int(record.member_count),
-            float(record.first_seen),
-            float(record.last_seen),
-            codec.encode_robots(record.robots),
-            int(record.revision),
-        )
-
-        def body(conn: sqlite3.Connection) -> None:
-            conn.execute(
-                "INSERT INTO clusters (cluster_id, summary, embedding, embedding_scale, "
-                "attribute_votes, member_count, first_seen, last_seen, robots, revision) "
-                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT(cluster_id) DO UPDATE SET "
-                "summary = excluded.summary, embedding = excluded.embedding, "
-                "embedding_scale = excluded.embedding_scale, "
-                "attribute_votes = excluded.attribute_votes, "
-                "member_count = excluded.member_count, first_seen = excluded.first_seen, "
-                "last_seen = excluded.last_seen, robots = excluded.robots, "
-                "revision = max(excluded.revision, clusters.revision + 1)",
-                values,
-            )
-
-        self._write("put_cluster", body)
+        self.commit(clusters=[record])
 
     def record_merge(self, merge: MergeRecord) -> None:
         """Apply "``merge.absorbed`` was merged into ``merge.into``"; idempotent.
@@ -423,9 +286,51 @@ class Store(StoreReader):
         Raises:
             InputError: ``absorbed == into``.
         """
-        if merge.absorbed == merge.into:
-            raise InputError(f"merge {merge.origin}:{merge.seq}: a cluster cannot absorb itself")
-        self._write("record_merge", lambda conn: apply_merge(conn, merge, self._note_origin))
+        self.commit(merges=[merge])
+
+    def commit(
+        self,
+        observations: Sequence[tuple[Observation, str]] = (),
+        clusters: Sequence[ClusterRecord] = (),
+        merges: Sequence[MergeRecord] = (),
+    ) -> None:
+        """One clustering step in one transaction: observations, then cluster records, then merges.
+
+        In this order the clustering core's records (with its member counts) have the last word
+        over the store's own bookkeeping. Same semantics as :meth:`add_observations`,
+        :meth:`put_cluster` and :meth:`record_merge`; all or nothing.
+        """
+        dtype, max_thumb = self._config.embedding_dtype, self._config.max_thumbnail_bytes
+        rows = [writes.observation_row(obs, cid, dtype, max_thumb) for obs, cid in observations]
+        cluster_rows = [writes.cluster_row(record, dtype) for record in clusters]
+        for merge in merges:
+            if merge.absorbed == merge.into:
+                raise InputError(
+                    f"merge {merge.origin}:{merge.seq}: a cluster cannot absorb itself"
+                )
+        if not (rows or cluster_rows or merges):
+            return
+
+        def body(conn: sqlite3.Connection) -> None:
+            writes.insert_observations(conn, rows, self._note_origin)
+            for row in cluster_rows:
+                if not writes.upsert_cluster(conn, row):
+                    logger.debug("cluster record %s ignored: it was merged away", row[0])
+            for merge in merges:
+                apply_merge(conn, merge, self._note_origin)
+
+        protect = frozenset(r[3] for r in rows) | frozenset(r[0] for r in cluster_rows)
+        self._write("commit", body, protect=protect)
+        self.thumbnails_refused += sum(
+            writes.thumbnail_refused(obs, row)
+            for (obs, _), row in zip(observations, rows, strict=True)
+        )
+        self._since_enforce += len(rows)
+        if self._since_enforce >= self._config.enforce_every:
+            self.enforce_bounds()
+        if self._checkpointer.wal_bytes() > self._wal_limit:  # the background one is starved
+            with self._sql("checkpoint"):
+                self._conn.execute("PRAGMA wal_checkpoint(PASSIVE)").fetchone()
 
     # ---- bounds ------------------------------------------------------------------------------
 
@@ -435,11 +340,27 @@ class Store(StoreReader):
         Trims clusters over ``max_observations_per_cluster`` to a diverse subset, keeps the
         best ``thumbnails_per_cluster`` thumbnails, evicts clusters (stalest small first) while
         over ``max_clusters`` or ``max_db_bytes`` (down to 85 % of it), prunes merge history
-        beyond ``max_merges``. Clusters in ``protect`` are never evicted.
+        beyond ``max_merges``. Clusters in ``protect`` are never evicted. Evicted cluster ids
+        are in the report and also queued for :meth:`take_evicted`.
         """
         self._since_enforce = 0
         with self._lock:
             try:
-                return apply_bounds(self._conn, self._config, self._transaction, frozenset(protect))
+                report = apply_bounds(
+                    self._conn, self._config, self._transaction, frozenset(protect)
+                )
             except sqlite3.Error as error:
                 raise StoreError(f"{self._path}: enforce_bounds failed: {error}") from None
+            self._evicted.extend(report.evicted_ids)
+        return report
+
+    def take_evicted(self) -> list[str]:
+        """Cluster ids evicted since the last call (also by automatic passes), oldest first.
+
+        The clustering core calls this to forget them too. Bounded: at most ``max_clusters``
+        ids are queued; older ones are dropped.
+        """
+        with self._lock:
+            out = list(self._evicted)
+            self._evicted.clear()
+        return out

@@ -299,3 +299,45 @@ def test_merge_history_is_bounded(tmp_path: Path) -> None:
     assert store.stats()["merges"] == 3 and store.stats()["aliases"] == 3
     assert store.version_vector() == {"r2": 7}
     store.close()
+
+
+def test_int8_store_round_trip(tmp_path: Path) -> None:
+    store = Store.open(tmp_path / "s.sqlite", StoreConfig(embedding_dtype="int8"), "r1")
+    obs = make_observation(store.next_seq())
+    store.add_observation(obs, "r1:c1")
+    (back,) = store.members("r1:c1")
+    assert float(back.embedding @ obs.embedding) > 0.999
+    store.close()
+
+
+def test_member_count_keeps_counting_after_trimming(tmp_path: Path) -> None:
+    config = StoreConfig(max_observations_per_cluster=2, enforce_every=1)
+    store = Store.open(tmp_path / "s.sqlite", config, "r1")
+    for _ in range(10):
+        store.add_observation(make_observation(store.next_seq()), "r1:c1")
+    record = store.get_cluster("r1:c1")
+    assert record is not None and record.member_count == 10
+    assert len(store.members("r1:c1")) == 2
+    store.close()
+
+
+def test_commit_is_one_step_and_the_core_has_the_last_word(store: Store) -> None:
+    rng = np.random.default_rng(0)
+    obs = [make_observation(store.next_seq(), rng=rng) for _ in range(3)]
+    record = make_cluster("r1:c1", rng=rng, t=3.0, members=3)  # the core counted these 3
+    store.commit(observations=[(o, "r1:c1") for o in obs], clusters=[record])
+    stored = store.get_cluster("r1:c1")
+    assert stored is not None and stored.member_count == 3 and stored.summary == record.summary
+    bad = make_observation(store.next_seq(), embedding=np.array([np.inf, 0.0]))
+    with pytest.raises(InputError):
+        store.commit(observations=[(make_observation(store.next_seq()), "r1:c2"), (bad, "r1:c2")])
+    assert store.get_cluster("r1:c2") is None  # all or nothing
+
+
+def test_evicted_clusters_are_reported(tmp_path: Path) -> None:
+    store = Store.open(tmp_path / "s.sqlite", StoreConfig(max_clusters=2, enforce_every=1), "r1")
+    for i in range(4):
+        store.add_observation(make_observation(store.next_seq(), t=float(i)), f"r1:c{i}")
+    assert store.take_evicted() == ["r1:c0", "r1:c1"]
+    assert store.take_evicted() == []
+    store.close()

@@ -149,3 +149,12 @@ def test_full_store_evicts_stale_clusters_and_retries(tmp_path: Path) -> None:
     assert "r1:c199" in kept and "r1:c0" not in kept  # the stalest went first
     assert store.integrity_errors() == []
     store.close()
+
+
+def test_directory_or_unreachable_path(tmp_path: Path) -> None:
+    with pytest.raises(StoreError, match="is a directory"):
+        Store.open(tmp_path, StoreConfig(), "r1")
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(StoreError, match="cannot"):
+        Store.open(blocker / "sub" / "s.sqlite", StoreConfig(), "r1")
