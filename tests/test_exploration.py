@@ -1,14 +1,24 @@
-"""Ballistic random walk, tested on its own (pure decision logic, injected time and randomness)."""
+"""Ballistic random walk: the pure decision logic on its own (injected time and randomness), then
+the control loop driving the reference firmware through the real serial link."""
 
 from __future__ import annotations
 
 import math
 import random
+import time
+from collections.abc import Callable
+from pathlib import Path
 
 import pytest
 
+from firmware_bridge.firmware import FirmwareCore
+from firmware_bridge.link import LinkSettings
+from firmware_bridge.messages import Proximity, ProximityRange
+from firmware_bridge.ptys import PtyFirmware
+from firmware_bridge.urls import open_base_link
 from robot_runtime.config import DaemonConfig
 from robot_runtime.exploration import STOPPED, BallisticWalk, VelocityCommand, WalkParameters
+from robot_runtime.exploration_loop import ExplorationLoop
 
 P = WalkParameters()
 CLEAR = [(b, math.inf) for b in (-1.2, -0.6, 0.0, 0.6, 1.2)]
@@ -123,3 +133,55 @@ def test_walk_in_a_closed_room_never_hits_a_wall_and_covers_it() -> None:
     assert closest > 0.1  # stopped short of every wall
     assert robot.turns >= 5
     assert len(cells) >= 12  # of the 36 one-metre cells
+
+
+def test_loop_drives_the_reference_firmware_over_a_pty(tmp_path: Path) -> None:
+    """The walk through the real serial link: straight when clear, turns right for an obstacle
+    on the left, drives on afterwards, and stops the base when the loop stops."""
+    obstacle = {"range": math.inf}
+
+    def proximity() -> Proximity:
+        return Proximity((ProximityRange(0.4, obstacle["range"]), ProximityRange(-0.4, math.inf)))
+
+    core = FirmwareCore(proximity=proximity)
+    with PtyFirmware(tmp_path / "base", core=core) as device:
+        link = open_base_link(f"pty://{device.path}", LinkSettings(reconnect_max_s=0.2))
+        parameters = WalkParameters(min_turn_rad=0.3, max_turn_rad=0.4, turn_rate_rps=1.0)
+        loop = ExplorationLoop(link, BallisticWalk(parameters, random.Random(1)), period_s=0.02)
+        try:
+            assert link.wait_connected(5.0)  # type: ignore[attr-defined]
+            loop.start()
+            assert wait_for(lambda: device.core.v == pytest.approx(parameters.speed_mps))
+            obstacle["range"] = 0.2
+            assert wait_for(lambda: device.core.w < 0.0 and device.core.v == 0.0)
+            obstacle["range"] = math.inf
+            assert wait_for(lambda: device.core.v > 0.0 and device.core.w == 0.0)
+            assert loop.stats()["turns"] >= 1
+        finally:
+            loop.stop()
+            assert not device.core.motors_running
+            link.close()
+
+
+def test_loop_without_proximity_keeps_the_base_still(tmp_path: Path) -> None:
+    with PtyFirmware(tmp_path / "base") as device:  # this firmware sends no PROXIMITY
+        link = open_base_link(f"pty://{device.path}", LinkSettings(reconnect_max_s=0.2))
+        loop = ExplorationLoop(link, BallisticWalk(WalkParameters(), random.Random(0)))
+        try:
+            assert link.wait_connected(5.0)  # type: ignore[attr-defined]
+            for _ in range(5):
+                assert loop.step() == STOPPED
+            assert not device.core.motors_running
+            assert loop.counters["commands_sent"] == 1  # unchanged commands are not repeated
+        finally:
+            loop.stop()
+            link.close()
+
+
+def wait_for(predicate: Callable[[], bool], timeout_s: float = 5.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.01)
+    return predicate()
