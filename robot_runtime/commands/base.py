@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import Any
 
 from robot_runtime.config import BaseLinkConfig, load_config
 from robot_runtime.errors import LinkError
@@ -37,7 +38,8 @@ def run_probe(args: argparse.Namespace) -> int:
     try:
         wait = getattr(link, "wait_connected", None)
         if wait is not None and not wait(args.timeout):
-            reason = getattr(link, "stats", dict)().get("last_error")
+            stats: dict[str, Any] = getattr(link, "stats", dict)()
+            reason = stats.get("last_error")
             raise LinkError(f"{url}: no handshake within {args.timeout:g} s ({reason})")
         firmware = getattr(link, "firmware", None)
         if firmware is not None:
