@@ -75,3 +75,33 @@ def test_people_keep_apart_from_each_other() -> None:
         np.fill_diagonal(d, np.inf)
         overlaps.append(float((2 * world.crowd.radius[0] - d).max()))
     assert max(overlaps) < 0.05  # a few cm of squeeze at most
+
+
+def test_people_walk_around_a_standing_robot() -> None:
+    world = world_with([[12.5, 12.5, 0.0]])
+    world.crowd.pos[:] = [[8.0, 12.5], [1.0, 24.0], [3.0, 24.0]]
+    world.crowd.pause_left[:] = [0.0, 1e6, 1e6]
+    world.crowd.goal[0] = [17.0, 12.5]  # straight through the robot
+    world.crowd.best_dist[0] = 9.0
+    closest = np.inf
+    for _ in range(300):  # 15 s
+        world.step({0: (0.0, 0.0)})
+        closest = min(closest, float(np.hypot(*(world.crowd.pos[0] - [12.5, 12.5]))))
+    assert closest > 0.25 + 0.215 - 0.02  # steered around (at most 2 cm of contact)
+    assert world.crowd.pos[0, 0] > 13.0  # and got past
+    assert world.true_pose(0)[:2] == pytest.approx((12.5, 12.5), abs=0.05)
+
+
+def test_two_people_head_on_pass_each_other() -> None:
+    world = world_with([[2.0, 2.0, 0.0]])
+    world.crowd.pos[:] = [[8.0, 12.5], [17.0, 12.5], [3.0, 24.0]]
+    world.crowd.pause_left[:] = [0.0, 0.0, 1e6]
+    world.crowd.goal[:2] = [[18.0, 12.5], [7.0, 12.5]]
+    world.crowd.best_dist[:2] = 10.0
+    world.crowd.pref_speed[:2] = 1.0
+    closest = np.inf
+    for _ in range(240):  # 12 s
+        world.step({})
+        closest = min(closest, float(np.hypot(*(world.crowd.pos[0] - world.crowd.pos[1]))))
+    assert closest > 2 * 0.25 - 0.02
+    assert world.crowd.pos[0, 0] > 15.0 and world.crowd.pos[1, 0] < 10.0

@@ -24,6 +24,7 @@ WALL_PUSH_MPS2 = 4.0  # strength of wall/obstacle repulsion [m/s^2]
 WALL_RANGE_M = 0.2  # its decay length [m]
 RELAX_S = 0.5  # time to reach the desired velocity [s]
 ANISOTROPY = 0.3  # weight of people behind relative to people ahead
+SIDESTEP = 0.8  # share of the repulsion of a body ahead that pushes to the walker's right
 ARRIVE_M = 0.5  # waypoint reached within this distance [m]
 STUCK_AFTER_S = 8.0  # no progress for this long -> new waypoint [s]
 STRIDE_M = 1.3  # distance walked per gait cycle (two steps) [m]
@@ -116,9 +117,12 @@ class Crowd:
         weight = ANISOTROPY + (1 - ANISOTROPY) * (1 + cos_ahead) / 2
         magnitude = AGENT_PUSH_MPS2 * np.exp((self.radius[i] + radii[j] - dist) / AGENT_RANGE_M)
         scale = magnitude * weight / dist
+        # Bodies ahead also push to the walker's right: head-on encounters resolve by both
+        # stepping right instead of dead-locking on the line between them.
+        side = SIDESTEP * magnitude * np.maximum(cos_ahead, 0.0)
         force = np.zeros((n, 2))
-        force[:, 0] = np.bincount(i, weights=scale * gx, minlength=n)
-        force[:, 1] = np.bincount(i, weights=scale * gy, minlength=n)
+        force[:, 0] = np.bincount(i, weights=scale * gx + side * direction[i, 1], minlength=n)
+        force[:, 1] = np.bincount(i, weights=scale * gy - side * direction[i, 0], minlength=n)
         index, _, d, normal = self.geometry.contacts(self.pos, 1.0)
         near = d < 1.0
         if near.any():
