@@ -8,6 +8,7 @@ there.
 from __future__ import annotations
 
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -340,3 +341,26 @@ def test_tdsp_base_probe(
     absent = ["--url", f"pty://{tmp_path}/absent", "--seconds", "0", "--timeout", "0.3"]
     assert main(["base", "probe", *absent]) == 1
     assert "no handshake within 0.3 s" in capsys.readouterr().err
+
+
+def test_a_silent_device_is_retried_with_backoff(device: PtyFirmware) -> None:
+    device.runner.attach(None)  # the device node exists, nothing answers HELLO
+    settings = LinkSettings(handshake_timeout_s=0.1, reconnect_min_s=0.02, reconnect_max_s=0.1)
+    link = open_base_link(f"pty://{device.path}", settings)
+    try:
+        assert not link.wait_connected(0.8)  # type: ignore[attr-defined]
+        assert link.counters["handshake_timeouts"] >= 2  # type: ignore[attr-defined]
+        assert link.send(SetVelocity(0.3, 0.0)) is False
+    finally:
+        link.close()
+
+
+def test_a_flood_of_garbage_is_survived(device: PtyFirmware, link: SerialBaseLink) -> None:
+    assert link.wait_connected(5.0)
+    noise = random.Random(4).randbytes(200_000)
+    device.runner.inject(noise)
+    assert wait_for(lambda: link.counters["bytes_in"] >= 200_000, 10.0)
+    bad = sum(count for name, count in link.counters.items() if name.startswith("bad_"))
+    assert bad > 100
+    assert link.state == LinkState.CONNECTED and link.send(SetVelocity(0.1, 0.0))
+    assert len(link._splitter._buffer) < 256
