@@ -81,7 +81,8 @@ run "$PREFIX/venv/bin/tdsp" check-config /etc/tdsp/robot.toml
 
 echo "== models (as tdsp, into /var/lib/tdsp)"
 if [ "$DRY_RUN" = 1 ] || "$PREFIX/venv/bin/tdsp" models --help >/dev/null 2>&1; then
-  run runuser -u tdsp -- "$PREFIX/venv/bin/tdsp" models prepare --config /etc/tdsp/robot.toml
+  run runuser -u tdsp -- env TDSP_MODELS_DIR=/var/lib/tdsp/models \
+    "$PREFIX/venv/bin/tdsp" models prepare --out /var/lib/tdsp/models
 else
   echo "   warning: this tdsp has no 'models' command; models are prepared at first start" >&2
 fi

@@ -83,6 +83,7 @@ def test_unit_has_the_required_settings() -> None:
     assert set(unit["SupplementaryGroups"][0].split()) >= {"dialout", "video"}
     assert "check-config /etc/tdsp/robot.toml" in unit["ExecStartPre"][0]
     assert unit["ExecStart"][0].endswith("run --config /etc/tdsp/robot.toml")
+    assert "TDSP_MODELS_DIR=/var/lib/tdsp/models" in unit["Environment"]
 
 
 def test_unit_directories_match_the_configuration_defaults() -> None:
@@ -145,7 +146,7 @@ def test_install_script_dry_run() -> None:
         "install -d -m 0750 -o tdsp -g tdsp /var/lib/tdsp",
         "python3 -m venv /opt/tdsp/venv",
         "check-config /etc/tdsp/robot.toml",
-        "models prepare",
+        "models prepare --out /var/lib/tdsp/models",
         "/etc/systemd/system/tdsp.service",
         "systemctl enable tdsp.service",
         "/etc/udev/rules.d/99-tdsp-base.rules",
