@@ -107,13 +107,13 @@ class Scenario(Section):
     obstacles: bool | list[ObstacleSpec] = Field(
         False, description="true: standard hall layout; a list: explicit obstacles"
     )
+    walk: WalkSpec = WalkSpec()
+    base: BaseSpec = BaseSpec()
     people: int = Field(6, ge=0, le=1000, description="People in the cast (>= 3)")
     robots: int = Field(4, ge=0, le=64, description="Robots in the swarm")
     robot_poses: list[tuple[float, float, float]] | None = Field(
         None, description="Start poses [x m, y m, theta rad], one per robot; default: random"
     )
-    walk: WalkSpec = WalkSpec()
-    base: BaseSpec = BaseSpec()
     communication: CommunicationSpec = CommunicationSpec()
     camera: CameraSpec = CameraSpec()
 
@@ -157,7 +157,8 @@ class Scenario(Section):
         robots = info.data.get("robots")
         if robots is not None and len(value) != robots:
             raise ValueError(f"expected one pose per robot ({robots}), got {len(value)}")
-        radius = BaseSpec().radius_m
+        base = info.data.get("base")
+        radius = base.radius_m if base is not None else BaseSpec().radius_m
         placed = build_obstacles_of(venue, obstacles)
         for index, (x, y, _) in enumerate(value):
             problem = venue_layout.placement_problem(
