@@ -92,6 +92,7 @@ class SerialBaseLink:
         self._pending_seq: int | None = None
         self._ack: Ack | None = None
         self._seq = 0
+        self._splitter = FrameSplitter()  # bounded: MAX_FRAME_BYTES
         self._telemetry: deque[Telemetry] = deque(maxlen=self.settings.telemetry_queue)
         self._telemetry_ready = threading.Condition()
         self._state_changed = threading.Condition()
@@ -266,7 +267,7 @@ class SerialBaseLink:
         self._rehandshake.clear()
         with self._write_lock:
             self._port = port
-        self._splitter = FrameSplitter()
+        self._splitter.reset()
         reply = self._handshake(port)
         self.firmware = reply
         if reply.watchdog_s and self.settings.heartbeat_period_s > reply.watchdog_s / 2:
