@@ -43,9 +43,10 @@ class HybridPolicy:
             embedding: ``(D,)`` L2-normalized description embedding.
             attributes: ``(AttributeSpace.dim,)`` encoded description attributes.
         """
-        cos = index.centroid[rows] @ embedding
-        agree = self.space.agreement(attributes, index.attributes[rows])[0]
-        return cos + self.attribute_weight * agree
+        # Score every allocated row (no gather copy of the matrices), then pick the live ones.
+        cos = index.centroid @ embedding
+        agree = self.space.agreement(attributes, index.attributes)[0]
+        return (cos + self.attribute_weight * agree)[rows]
 
     def keeps_track(self, score: float) -> bool:
         """A track whose new description contradicts its cluster this much leaves it (ID switch)."""

@@ -33,7 +33,7 @@ class PaperPolicy:
         self, index: ClusterIndex, rows: np.ndarray, embedding: np.ndarray, attributes: np.ndarray
     ) -> np.ndarray:
         """``(len(rows),)`` cosine of ``embedding`` ``(D,)`` with each row's representative."""
-        return index.representative[rows] @ embedding
+        return (index.representative @ embedding)[rows]
 
     def keeps_track(self, score: float) -> bool:
         """Paper mode trusts the tracker: a track never leaves its cluster."""
