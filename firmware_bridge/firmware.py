@@ -187,6 +187,7 @@ class FirmwareCore:
     def _handshake(self, hello: Hello, now: float) -> bytes:
         settings = self.settings
         reply = HelloReply(settings.version, settings.capabilities, settings.watchdog_s)
+        self._stop_motors(now)  # a new session starts at rest, whoever drove before
         if hello.version != self.settings.version:
             self.counters["bad_version"] += 1
             self.connected = False

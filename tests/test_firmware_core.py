@@ -39,6 +39,13 @@ def test_commands_before_the_handshake_are_rejected() -> None:
     assert out == [Ack(5, AckStatus.REJECTED)] and not core.motors_running
 
 
+def test_a_new_hello_stops_the_motors() -> None:
+    core = connected_core()
+    core.receive(encode_frame(SetVelocity(0.5, 0.0), 2), now=0.0)
+    core.receive(encode_frame(Hello(1, 1), 3), now=0.1)
+    assert core.connected and not core.motors_running
+
+
 def test_speeds_are_clamped_and_non_finite_refused() -> None:
     core = connected_core(max_speed_mps=1.0, max_turn_rps=2.0)
     core.receive(encode_frame(SetVelocity(5.0, -9.0), 2), now=0.0)
