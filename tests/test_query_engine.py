@@ -93,3 +93,35 @@ def test_snapshot_refreshes_after_refresh_s(tmp_path: Path) -> None:
         clock.advance(2.0)
         assert [h.cluster_id for h in engine.query("a man in black")] == ["r1:c1"]
         reader.close()
+
+
+class CountingSource:
+    """The real reader, counting full cluster loads."""
+
+    def __init__(self, reader: StoreReader) -> None:
+        self.reader = reader
+        self.loads = 0
+
+    def clusters(self):  # type: ignore[no-untyped-def]
+        self.loads += 1
+        return self.reader.clusters()
+
+    def thumbnail(self, cluster_id: str) -> bytes | None:
+        return self.reader.thumbnail(cluster_id)
+
+    def stats(self) -> dict[str, int]:
+        return self.reader.stats()
+
+
+def test_an_unchanged_store_is_not_reloaded(store: tuple[StoreReader, dict[str, str]]) -> None:
+    source = CountingSource(store[0])
+    clock = ManualClock()
+    engine = QueryEngine(source, bag_embed, parse_attributes, refresh_s=1.0, max_stale_s=60.0,
+                         clock=clock.now)
+    for _ in range(5):
+        engine.query("a man in black")
+        clock.advance(2.0)
+    assert source.loads == 1
+    clock.advance(60.0)
+    engine.query("a man in black")
+    assert source.loads == 2

@@ -37,6 +37,12 @@ class ClusterSource(Protocol):
 
     def thumbnail(self, cluster_id: str) -> bytes | None: ...
 
+    def stats(self) -> dict[str, int]: ...
+
+
+#: ``stats()`` keys whose change means the clusters changed (cheap to read: one aggregate).
+FINGERPRINT_KEYS = ("clusters", "members", "merges", "observations")
+
 
 @dataclass(frozen=True, slots=True)
 class QueryHit:
@@ -109,7 +115,10 @@ class QueryEngine:
         parse: text -> attributes (``robot_runtime.perception.textparse.parse_attributes``).
         attribute_weight: weight of slot agreement against cosine.
         conflict_penalty: a conflicting colour's slot similarity is ``-conflict_penalty``.
-        refresh_s: the cluster snapshot is reloaded at most this often [s].
+        refresh_s: the store is checked for changes at most this often [s]; the snapshot is
+            reloaded when its ``stats()`` fingerprint changed, or after ``max_stale_s``.
+        max_stale_s: reload at least this often even without a visible change (a summary
+            rewrite changes no count) [s].
         max_query_chars: longer queries are refused.
         clock: monotonic seconds (injected for tests).
     """
@@ -122,6 +131,7 @@ class QueryEngine:
         attribute_weight: float = 2.0,
         conflict_penalty: float = 4.0,
         refresh_s: float = 1.0,
+        max_stale_s: float = 30.0,
         max_query_chars: int = MAX_QUERY_CHARS,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
@@ -131,6 +141,9 @@ class QueryEngine:
         self.attribute_weight = attribute_weight
         self.space = AttributeSpace(conflict_penalty=conflict_penalty)
         self.refresh_s = refresh_s
+        self.max_stale_s = max_stale_s
+        self._fingerprint: tuple[int, ...] | None = None
+        self._checked_at = -float("inf")
         self.max_query_chars = max_query_chars
         self._clock = clock
         self._lock = threading.Lock()
@@ -139,13 +152,23 @@ class QueryEngine:
         self._encoded: dict[str, tuple[int, np.ndarray]] = {}  # id -> (revision, attr vector)
 
     def snapshot(self, force: bool = False) -> _Snapshot:
-        """The cached cluster matrices, reloaded when older than ``refresh_s``."""
+        """The cached cluster matrices, reloaded when the store changed (see ``refresh_s``)."""
         with self._lock:
             now = self._clock()
-            if force or self._snapshot is None or now - self._loaded_at >= self.refresh_s:
+            stale = self._snapshot is None or now - self._loaded_at >= self.max_stale_s
+            if not (force or stale) and now - self._checked_at >= self.refresh_s:
+                self._checked_at = now
+                stale = self._read_fingerprint() != self._fingerprint
+            if force or stale:
+                self._fingerprint = self._read_fingerprint()
                 self._snapshot = self._load()
-                self._loaded_at = now
+                self._loaded_at = self._checked_at = now
+            assert self._snapshot is not None
             return self._snapshot
+
+    def _read_fingerprint(self) -> tuple[int, ...]:
+        stats = self.source.stats()
+        return tuple(int(stats.get(key, 0)) for key in FINGERPRINT_KEYS)
 
     def _load(self) -> _Snapshot:
         records = self.source.clusters()
