@@ -97,7 +97,8 @@ def test_postprocess_is_class_agnostic_and_maps_to_the_image() -> None:
 
 def test_match_detections_is_one_to_one() -> None:
     a = [Detection((0, 0, 10, 10), 0.9), Detection((20, 0, 30, 10), 0.9)]
-    b = [Detection((1, 0, 11, 10), 0.8), Detection((0, 1, 10, 11), 0.8), Detection((90, 0, 99, 9), 1)]
+    b = [Detection((1, 0, 11, 10), 0.8), Detection((0, 1, 10, 11), 0.8),
+         Detection((90, 0, 99, 9), 1)]
     assert yolo.match_detections(a, b) == 1
     assert yolo.match_detections(a, a) == 2
     assert yolo.match_detections(a, []) == 0

@@ -56,7 +56,7 @@ def _detector_config(args: argparse.Namespace) -> Any:
     from robot_runtime.config import load_config
     from robot_runtime.config.detector import DetectorConfig
 
-    base = load_config(args.config).detector if args.config else DetectorConfig()
+    base = load_config(args.config).detector if args.config else parse_model(DetectorConfig, {})
     overrides = {"model": args.model, "input_size": args.input_size, "threads": args.threads,
                  "score_threshold": args.score_threshold}
     data = {**base.model_dump(), **{k: v for k, v in overrides.items() if v is not None}}

@@ -169,8 +169,8 @@ class OnnxDetector:
         canvas = np.full((size, size, 3), yolo.PAD_VALUE, dtype=np.uint8)
         canvas[geometry.top:geometry.top + geometry.new_height,
                geometry.left:geometry.left + geometry.new_width] = image
-        tensor = canvas[:, :, ::-1].transpose(2, 0, 1)[None].astype(self._input_dtype)
-        tensor *= self._input_dtype(1.0 / 255.0)
+        chw = canvas[:, :, ::-1].transpose(2, 0, 1)[None]
+        tensor = np.multiply(chw, 1.0 / 255.0, dtype=self._input_dtype)
         return np.ascontiguousarray(tensor), geometry
 
     def _infer(self, tensor: np.ndarray) -> np.ndarray:

@@ -42,7 +42,7 @@ class Letterbox:
     top: int
 
     def to_image(self, boxes: np.ndarray) -> np.ndarray:
-        """Map ``(n, 4)`` xyxy boxes from input pixels back to image pixels, clipped to the image."""
+        """Map ``(n, 4)`` xyxy boxes from input pixels back to image pixels, clipped to it."""
         out = boxes.astype(np.float64, copy=True)
         out[:, [0, 2]] = (out[:, [0, 2]] - self.left) / self.scale
         out[:, [1, 3]] = (out[:, [1, 3]] - self.top) / self.scale
@@ -138,7 +138,8 @@ def box_iou(box: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     y2 = np.minimum(box[3], boxes[:, 3])
     inter = np.clip(x2 - x1, 0, None) * np.clip(y2 - y1, 0, None)
     area = max(float((box[2] - box[0]) * (box[3] - box[1])), 0.0)
-    areas = np.clip(boxes[:, 2] - boxes[:, 0], 0, None) * np.clip(boxes[:, 3] - boxes[:, 1], 0, None)
+    widths = np.clip(boxes[:, 2] - boxes[:, 0], 0, None)
+    areas = widths * np.clip(boxes[:, 3] - boxes[:, 1], 0, None)
     union = area + areas - inter
     return np.divide(inter, union, out=np.zeros_like(union, dtype=np.float64), where=union > 0)
 
@@ -187,7 +188,8 @@ def postprocess(
         if box[2] - box[0] <= 0 or box[3] - box[1] <= 0:
             continue
         x1, y1, x2, y2 = (float(v) for v in box)
-        detections.append(Detection(box=(x1, y1, x2, y2), score=float(score), class_id=int(class_id)))
+        detections.append(
+            Detection(box=(x1, y1, x2, y2), score=float(score), class_id=int(class_id)))
     return detections
 
 
