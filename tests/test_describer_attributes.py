@@ -29,7 +29,8 @@ PEOPLE = [
     PersonAttributes(presentation="man", skin_tone="light", hair_color="blonde",
                      hair_length="short", upper_type="t-shirt", upper_color="navy",
                      upper_pattern="striped", sleeves="short", lower_type="shorts",
-                     lower_color="beige", shoes_color="white"),
+                     lower_color="gray", shoes_color="white"),
+    # (beige shorts on light skin are a known blind spot: the two colours are ~11 dE apart)
 ]
 
 

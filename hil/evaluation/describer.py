@@ -117,3 +117,50 @@ def rendered_samples(directory: str | Path, min_height_px: int = 80, min_visible
                 count += 1
                 if max_samples is not None and count >= max_samples:
                     return
+
+
+def simulated_samples(scenario: str = "fifty-people", frames: int = 60, seed: int = 0,
+                      stride: int = 5, robot_turn_rad_s: float = 0.35, min_height_px: int = 80,
+                      min_visible: float = 0.9, margin: float = 0.05,
+                      max_samples: int | None = None) -> Iterator[Sample]:
+    """``(crop, truth)`` straight from the world and the renderer, without files.
+
+    Robots stand and turn on the spot (``robot_turn_rad_s``) so every camera sweeps the hall;
+    every ``stride``-th world step is rendered from every robot and JPEG round-tripped like the
+    camera stream.
+
+    Args:
+        scenario: scenario name (``hil/scenarios``) or path.
+        frames: rendered instants; seed: world and renderer seed.
+        stride: world steps between rendered instants.
+        robot_turn_rad_s: turn rate commanded to every robot [rad/s].
+        min_height_px, min_visible, margin, max_samples: as :func:`rendered_samples`.
+    """
+    from hil.render.renderer import Renderer
+    from hil.world.scenario import load_scenario
+    from hil.world.simulation import World
+
+    world = World(load_scenario(scenario), seed=seed)
+    snapshot = world.snapshot()
+    renderer = Renderer(world.scenario.camera, snapshot.venue, snapshot.obstacles, seed)
+    truth = {pid: attrs for pid, attrs, _ in world.people_attributes()}
+    commands = {rid: (0.0, robot_turn_rad_s) for rid in world.robot_ids}
+    count = 0
+    for _ in range(frames):
+        for _ in range(stride):
+            world.step(commands)
+        snapshot = world.snapshot()
+        for robot in snapshot.robots:
+            frame = renderer.render(snapshot, robot.id)
+            image = cv2.imdecode(np.frombuffer(frame.jpeg(), np.uint8), cv2.IMREAD_COLOR)
+            for person in frame.people:
+                x1, y1, x2, y2 = person.visible_box
+                if person.visible_fraction < min_visible or y2 - y1 < min_height_px:
+                    continue
+                crop = crop_person(image, (x1, y1, x2, y2), margin)
+                if crop is None:
+                    continue
+                yield crop, truth[person.id]
+                count += 1
+                if max_samples is not None and count >= max_samples:
+                    return

@@ -22,15 +22,18 @@ import numpy as np
 from robot_runtime.attributes import COLOR_RGB, COLORS, HAIR_RGB, SKIN_RGB
 
 ACHROMATIC: Final[tuple[str, ...]] = ("black", "gray", "white")
-#: Relative chroma below which a pixel has no hue.
+#: Chroma below which a pixel is neutral: named black / gray / white by ``L*`` alone.
+NEUTRAL_CHROMA: Final[float] = 4.0
+#: Relative chroma ``C*/(L*+10)`` under which hair is gray or black (hair has no white).
 ACHROMATIC_RATIO: Final[float] = 0.13
-#: Absolute chroma below which a pixel has no hue whatever its lightness (sensor noise level).
-ACHROMATIC_CHROMA: Final[float] = 8.0
-#: ``L*`` bounds of gray: below is black, above is white.
-BLACK_MAX_L: Final[float] = 30.0
-WHITE_MIN_L: Final[float] = 74.0
-#: Weight of ``L*`` in chromatic distances.
-L_WEIGHT: Final[float] = 0.5
+#: ``L*`` bounds of gray for neutral pixels: midway between black/gray and gray/white references.
+BLACK_MAX_L: Final[float] = 31.0
+WHITE_MIN_L: Final[float] = 73.0
+#: Skin: hue angle [deg] and relative chroma windows (pale skin under bright light is ~0.08).
+SKIN_HUE: Final[tuple[float, float]] = (15.0, 85.0)
+SKIN_RATIO: Final[tuple[float, float]] = (0.07, 0.75)
+#: Weight of ``L*`` in colour distances (1: plain CIE76, the world's own naming rule).
+L_WEIGHT: Final[float] = 1.0
 
 
 def to_lab(bgr: np.ndarray) -> np.ndarray:
@@ -55,9 +58,6 @@ HAIR_NAMES: Final[tuple[str, ...]] = tuple(HAIR_RGB)
 HAIR_LAB: Final[np.ndarray] = _table(HAIR_RGB)
 SKIN_NAMES: Final[tuple[str, ...]] = tuple(SKIN_RGB)
 SKIN_LAB: Final[np.ndarray] = _table(SKIN_RGB)
-_CHROMATIC_IDX: Final[np.ndarray] = np.array(
-    [i for i, n in enumerate(COLORS) if n not in ACHROMATIC]
-)
 _BLACK, _GRAY, _WHITE = (COLORS.index(n) for n in ACHROMATIC)
 
 
@@ -67,22 +67,27 @@ def relative_chroma(lab: np.ndarray) -> np.ndarray:
 
 
 def classify_pixels(lab: np.ndarray) -> np.ndarray:
-    """Name every pixel: ``(N, 3)`` Lab -> ``(N,)`` int indices into ``COLORS``."""
+    """Name every pixel: ``(N, 3)`` Lab -> ``(N,)`` int indices into ``COLORS``.
+
+    Nearest reference in CIELAB (CIE76), except that neutral pixels (chroma below
+    ``NEUTRAL_CHROMA``) are black / gray / white by lightness alone, so noise on a gray never
+    makes it navy or beige.
+    """
     lab = lab.reshape(-1, 3)
     if lab.shape[0] == 0:
         return np.zeros(0, dtype=np.int64)
-    ref = COLOR_LAB[_CHROMATIC_IDX]
-    diff = lab[:, None, :] - ref[None, :, :]
+    diff = lab[:, None, :] - COLOR_LAB[None, :, :]
     diff[..., 0] *= L_WEIGHT
-    chromatic = _CHROMATIC_IDX[np.argmin(np.einsum("nkc,nkc->nk", diff, diff), axis=1)]
+    nearest = np.argmin(np.einsum("nkc,nkc->nk", diff, diff), axis=1)
     light = lab[:, 0]
     gray_level = np.where(light < BLACK_MAX_L, _BLACK, np.where(light > WHITE_MIN_L, _WHITE, _GRAY))
-    return np.where(_achromatic(lab), gray_level, chromatic)
+    neutral = np.hypot(lab[:, 1], lab[:, 2]) < NEUTRAL_CHROMA
+    return np.where(neutral, gray_level, nearest)
 
 
 def _achromatic(lab: np.ndarray) -> np.ndarray:
     chroma = np.hypot(lab[:, 1], lab[:, 2])
-    return (chroma < ACHROMATIC_CHROMA) | (chroma / (lab[:, 0] + 10.0) < ACHROMATIC_RATIO)
+    return (chroma < NEUTRAL_CHROMA) | (chroma / (lab[:, 0] + 10.0) < ACHROMATIC_RATIO)
 
 
 def vote(labels: np.ndarray, size: int) -> np.ndarray:
@@ -136,4 +141,5 @@ def skin_like(lab: np.ndarray) -> np.ndarray:
     """Generic skin test on ``(N, 3)`` Lab: warm hue, moderate chroma -> ``(N,)`` bool."""
     hue = np.degrees(np.arctan2(lab[:, 2], lab[:, 1]))
     ratio = relative_chroma(lab)
-    return (hue > 25) & (hue < 80) & (ratio > 0.15) & (ratio < 0.7) & (lab[:, 0] > 22)
+    return (hue > SKIN_HUE[0]) & (hue < SKIN_HUE[1]) & (ratio > SKIN_RATIO[0]) & (
+        ratio < SKIN_RATIO[1]) & (lab[:, 0] > 20)

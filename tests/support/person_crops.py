@@ -48,7 +48,7 @@ def draw_person(
     for side in (-1, 1):
         x0 = cx + side * sx(0.03) - (leg_w if side < 0 else 0)
         cv2.rectangle(img, (x0, sy(0.5)), (x0 + leg_w, sy(0.93)), skin, -1)
-        bottom = {"shorts": 0.68, "skirt": 0.5}.get(a.lower_type or "", 0.93)
+        bottom = {"shorts": 0.6, "skirt": 0.5}.get(a.lower_type or "", 0.93)
         cv2.rectangle(img, (x0, sy(0.5)), (x0 + leg_w, sy(bottom)), lower, -1)
         cv2.rectangle(img, (x0 - 1, sy(0.93)), (x0 + leg_w + 1, h - 1), shoes, -1)
     if a.lower_type == "skirt" or a.upper_type == "dress":

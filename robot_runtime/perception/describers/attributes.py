@@ -22,153 +22,167 @@ import logging
 from dataclasses import dataclass
 from typing import Final
 
-import cv2
 import numpy as np
 
 from robot_runtime.attributes import PersonAttributes
 from robot_runtime.errors import InputError
 from robot_runtime.perception import colors
+from robot_runtime.perception.describers import regions
 from robot_runtime.perception.describers.phrasing import Phraser
 from robot_runtime.types import Description
 
 logger = logging.getLogger(__name__)
 
-WORK_HEIGHT: Final[int] = 128  # crops are resized to this height [px]
 MIN_CROP_HEIGHT: Final[int] = 24  # below this nothing is said [px]
-BACKGROUND_DELTA_E: Final[float] = 14.0  # farther from both border colours = foreground
-#: Regions as (y0, y1, x0, x1) fractions of the box.
-HEAD: Final = (0.0, 0.12, 0.3, 0.7)
-FACE: Final = (0.05, 0.12, 0.38, 0.62)
-NECK_BAND: Final = (0.13, 0.24, 0.22, 0.78)
-TORSO: Final = (0.2, 0.46, 0.3, 0.7)
-ARMS: Final = ((0.3, 0.5, 0.0, 0.3), (0.3, 0.5, 0.7, 1.0))
-THIGHS: Final = (0.54, 0.7, 0.3, 0.7)
-SHINS: Final = (0.76, 0.9, 0.25, 0.75)
-FEET: Final = (0.93, 1.0, 0.2, 0.8)
 FLAT_L_STD: Final[float] = 3.0  # a crop with less L* spread than this shows nothing
-STRIPE_MIN_AMPLITUDE: Final[float] = 9.0  # L* peak-to-peak of a striped torso profile
+FOREARM_SKIN: Final[float] = 0.2  # forearm-band skin share above which sleeves are short
+SKIRT_FILL: Final[float] = 0.45  # garment share at the thighs above which bare legs mean a skirt
+LONG_HAIR_BESIDE_NECK: Final[float] = 0.3  # hair share beside the neck -> long hair
+LONG_HAIR_BACK: Final[float] = 0.5  # hair share down the upper back -> long hair
+SHORT_SLEEVE_RATIO: Final[float] = 0.45  # narrower garment at the forearms: bare forearms
+SHIN_BARE: Final[float] = 0.7  # shin share unlike the lower garment above which legs are bare
+SHORTS_THIGH_BARE: Final[float] = 0.8  # bare thighs too: shorts (a skirt covers them)
+LONG_TOP_BOTTOM: Final[float] = 0.5  # a top ending below this height share is a jacket
+LIT_SHARE: Final[float] = 1.0  # share of a region's brightest pixels that name its colour
+DENIM: Final[frozenset[str]] = frozenset({"blue", "navy"})  # covered legs this colour: jeans
 
 
 @dataclass(frozen=True, slots=True)
-class _Crop:
-    """The working crop: Lab pixels, a foreground mask and a skin mask, all ``(H, W)``."""
+class BodyFeatures:
+    """What was measured on one crop (kept for tuning and for the evaluation report)."""
 
-    lab: np.ndarray  # (H, W, 3) float32
-    foreground: np.ndarray  # (H, W) bool
-    skin: np.ndarray  # (H, W) bool
+    upper_color: str | None
+    upper_share: float
+    lower_color: str | None
+    lower_share: float
+    shoes_color: str | None
+    hair_color: str | None
+    hair_share: float
+    hair_beside_neck: float
+    hair_back: float
     face_visible: bool
-
-    def region(self, box: tuple[float, float, float, float], *, garment: bool = True) -> np.ndarray:
-        """Lab pixels ``(N, 3)`` of a region: foreground, and for garments not skin."""
-        h, w = self.foreground.shape
-        y0, y1, x0, x1 = box
-        rows = slice(int(y0 * h), max(int(y0 * h) + 1, int(round(y1 * h))))
-        cols = slice(int(x0 * w), max(int(x0 * w) + 1, int(round(x1 * w))))
-        lab = self.lab[rows, cols].reshape(-1, 3)
-        keep = self.foreground[rows, cols].reshape(-1)
-        if keep.mean() < 0.3:  # tight box: the borders are the person
-            keep = np.ones_like(keep)
-        if garment:
-            not_skin = keep & ~self.skin[rows, cols].reshape(-1)
-            if not_skin.sum() >= 0.4 * keep.sum():
-                keep = not_skin
-        return lab[keep]
-
-    def skin_share(self, box: tuple[float, float, float, float]) -> float:
-        h, w = self.foreground.shape
-        y0, y1, x0, x1 = box
-        rows = slice(int(y0 * h), int(round(y1 * h)))
-        cols = slice(int(x0 * w), int(round(x1 * w)))
-        skin = self.skin[rows, cols]
-        return float(skin.mean()) if skin.size else 0.0
+    forearm_skin: float
+    upper_arm_skin: float
+    shin_skin: float
+    skirt_fill: float
+    striped: bool
+    sleeve_ratio: float  # upper-colour width at the forearms / at the upper arms
+    shin_bare: float  # share of the shins unlike the lower garment
+    thigh_bare: float  # share of the thighs unlike the lower garment
+    garment_bottom: float | None  # where the upper garment ends [height share]
 
 
-def _prepare(crop: np.ndarray) -> _Crop:
-    h, w = crop.shape[:2]
-    width = int(np.clip(round(w * WORK_HEIGHT / h), 8, 2 * WORK_HEIGHT))
-    small = cv2.resize(crop, (width, WORK_HEIGHT), interpolation=cv2.INTER_AREA)
-    lab = colors.to_lab(small)
-    edge = max(1, width // 16)
-    left = lab[:, :edge].mean(axis=1, keepdims=True)
-    right = lab[:, -edge:].mean(axis=1, keepdims=True)
-    d_left = np.linalg.norm(lab - left, axis=2)
-    d_right = np.linalg.norm(lab - right, axis=2)
-    foreground = (d_left > BACKGROUND_DELTA_E) & (d_right > BACKGROUND_DELTA_E)
-    flat = lab.reshape(-1, 3)
-    generic = colors.skin_like(flat).reshape(WORK_HEIGHT, width)
-    fy0, fy1 = int(FACE[0] * WORK_HEIGHT), int(FACE[1] * WORK_HEIGHT) + 1
-    fx0, fx1 = int(FACE[2] * width), int(FACE[3] * width) + 1
-    face = lab[fy0:fy1, fx0:fx1].reshape(-1, 3)
-    face_skin = face[generic[fy0:fy1, fx0:fx1].reshape(-1)]
-    face_visible = face_skin.shape[0] >= 0.35 * max(1, face.shape[0])
-    if face_visible:
-        reference = np.median(face_skin, axis=0)
-        skin = (np.linalg.norm(lab - reference, axis=2) < 12.0) & generic
-    else:
-        skin = generic
-    return _Crop(lab=lab, foreground=foreground | skin, skin=skin, face_visible=face_visible)
+def _name(lab: np.ndarray, min_pixels: int = 12) -> tuple[str | None, float, np.ndarray | None]:
+    """Colour name, vote share and median Lab of the lit part of a region."""
+    lit = regions.lit_pixels(lab, LIT_SHARE)
+    name, share = colors.name_color(lit, min_pixels=min_pixels)
+    return name, share, (np.median(lit, axis=0) if name is not None else None)
 
 
-def _striped(crop: _Crop) -> bool:
-    """Periodic luminance down the torso: several alternations of a large ``L*`` swing."""
-    h, w = crop.foreground.shape
-    rows = crop.lab[int(TORSO[0] * h) : int(TORSO[1] * h), int(0.38 * w) : int(0.62 * w), 0]
-    if rows.shape[0] < 8:
-        return False
-    profile = np.median(rows, axis=1)
-    profile = profile - np.convolve(profile, np.ones(9) / 9, mode="same")
-    core = profile[4:-4]
-    if core.size < 6 or np.ptp(core) < STRIPE_MIN_AMPLITUDE:
-        return False
-    signs = np.sign(core[np.abs(core) > STRIPE_MIN_AMPLITUDE / 4])
-    return int(np.count_nonzero(np.diff(signs))) >= 4
-
-
-def _upper_color(crop: _Crop, striped: bool) -> tuple[str | None, float]:
-    pixels = crop.region(TORSO)
-    name, share = colors.name_color(pixels)
-    if not striped or name is None:
-        return name, share
-    shares = colors.vote(colors.classify_pixels(pixels), len(colors.COLORS))
+def _striped_base(lab: np.ndarray, name: str | None) -> str | None:
+    """The garment colour of a striped top (stripes are white, or navy on white/beige)."""
+    shares = colors.vote(colors.classify_pixels(lab), len(colors.COLORS))
     first, second = (colors.COLORS[i] for i in np.argsort(shares)[::-1][:2])
     pair = {first, second}
-    # Stripes are white, or navy on a white/beige garment: the other colour is the garment's.
     if pair == {"white", "navy"}:
-        base = first
-    elif "white" in pair:
-        base = (pair - {"white"}).pop()
-    elif "navy" in pair and pair & {"beige"}:
-        base = "beige"
-    else:
-        base = first
-    return base, share
+        return first
+    if "white" in pair:
+        return (pair - {"white"}).pop()
+    if "navy" in pair and "beige" in pair:
+        return "beige"
+    return name
 
 
-def _hair(crop: _Crop) -> tuple[str | None, str | None, float]:
-    """``(colour, length, share)`` from the top of the head and the band below it."""
-    h, w = crop.foreground.shape
-    top = crop.region((0.0, 0.05, 0.35, 0.65), garment=True)
-    color, share = colors.name_hair(top)
-    if color is None:
-        return None, None, 0.0
-    reference = np.median(top, axis=0)
-    y0, y1, x0, x1 = NECK_BAND
-    band = crop.lab[int(y0 * h) : int(y1 * h), int(x0 * w) : int(x1 * w)]
-    near = np.linalg.norm(band - reference, axis=2) < 12.0
-    length = "long" if float(near.mean()) > 0.22 else "short"
-    return color, length, share
+def measure(body: regions.BodyCrop) -> BodyFeatures:
+    """Every measurement the decisions need, from a prepared crop."""
+    torso = body.garment(regions.TORSO)
+    upper_color, upper_share, _ = _name(torso)
+    is_striped = regions.striped(body)
+    if is_striped and torso.shape[0]:
+        upper_color = _striped_base(torso, upper_color)
+    lower_color, lower_share, lower_lab = _name(body.garment(regions.PELVIS))
+    shoes_color, _, _ = _name(body.pixels(regions.FEET, skin=None), min_pixels=6)
+    crown = body.pixels(regions.CROWN, skin=False)
+    hair_color, hair_share = colors.name_hair(regions.lit_pixels(crown, 0.8))
+    hair_lab = np.median(crown, axis=0) if hair_color is not None else None
+    beside = back = 0.0
+    if hair_lab is not None:
+        beside = body.share_near(regions.BESIDE_NECK, hair_lab, 12.0)
+        back = body.share_near(regions.BACK_HAIR, hair_lab, 12.0)
+    skirt_fill = body.share_near(regions.THIGHS, lower_lab) if lower_lab is not None else 0.0
+    core = body.pixels(regions.TORSO_CORE, skin=None)
+    upper_lab = np.median(core, axis=0) if core.shape[0] >= 5 else None
+    sleeve_ratio, bottom = 1.0, None
+    if upper_lab is not None:
+        upper_arms = regions.colour_width(body, regions.UPPER_ARMS_ROWS, upper_lab)
+        forearms = regions.colour_width(body, regions.FOREARMS_ROWS, upper_lab)
+        sleeve_ratio = forearms / max(upper_arms, 1e-3)
+        if lower_lab is not None:
+            bottom = regions.garment_bottom(body, upper_lab, lower_lab)
+    shin_bare = thigh_bare = 0.0
+    if lower_lab is not None:
+        shin_bare = 1.0 - body.share_near(regions.SHINS, lower_lab, 20.0)
+        thigh_bare = 1.0 - body.share_near(regions.THIGHS, lower_lab, 20.0)
+    return BodyFeatures(
+        upper_color=upper_color, upper_share=upper_share, lower_color=lower_color,
+        lower_share=lower_share, shoes_color=shoes_color, hair_color=hair_color,
+        hair_share=hair_share, hair_beside_neck=beside, hair_back=back,
+        face_visible=body.face is not None, forearm_skin=body.skin_share(regions.FOREARMS),
+        upper_arm_skin=body.skin_share(regions.UPPER_ARMS), shin_skin=body.skin_share(regions.SHINS),
+        skirt_fill=skirt_fill, striped=is_striped, sleeve_ratio=sleeve_ratio,
+        shin_bare=shin_bare, thigh_bare=thigh_bare, garment_bottom=bottom,
+    )
 
 
-def _lower_type(crop: _Crop, lower_color: str | None, shins_skin: float) -> str | None:
-    if lower_color is None:
-        return None
-    if shins_skin > 0.2:
-        h, w = crop.foreground.shape
-        gap = crop.lab[int(0.6 * h) : int(0.7 * h), int(0.46 * w) : int(0.54 * w)]
-        garment = colors.COLOR_LAB[colors.COLORS.index(lower_color)]
-        filled = float((np.linalg.norm(gap - garment, axis=2) < 25.0).mean())
-        return "skirt" if filled > 0.6 else "shorts"
-    return "jeans" if lower_color in ("blue", "navy") else "trousers"
+def _upper_type(f: BodyFeatures, sleeves: str, lower_type: str | None,
+                presentation: str | None) -> str:
+    """Garment type from sleeves and length; between look-alikes the commoner one.
+
+    A dress is a skirt in the top's colour; short sleeves are a t-shirt (short-sleeved shirts
+    look the same); long sleeves ending low over the hips are a jacket (hoodies look alike),
+    ending at the waist a shirt or a sweater, which look alike too.
+    """
+    if lower_type == "skirt" and f.upper_color == f.lower_color:
+        return "dress"
+    if sleeves == "short":
+        return "t-shirt"
+    if f.garment_bottom is None or f.garment_bottom >= LONG_TOP_BOTTOM:
+        return "jacket"
+    return "sweater" if presentation == "woman" else "shirt"
+
+
+def decide(features: BodyFeatures, skin_tone: str | None) -> PersonAttributes:
+    """Attributes from measurements; slots without evidence stay ``None``."""
+    f = features
+    hair_length = None
+    if f.hair_color is not None:
+        long_hair = f.hair_beside_neck > LONG_HAIR_BESIDE_NECK or (
+            f.hair_back > LONG_HAIR_BACK and f.upper_color is not None and not f.face_visible
+        )
+        hair_length = "long" if long_hair else "short"
+    short = f.forearm_skin > FOREARM_SKIN or f.sleeve_ratio < SHORT_SLEEVE_RATIO
+    sleeves = "short" if short else "long"
+    lower_type = None
+    if f.lower_color is not None:
+        if f.shin_bare > SHIN_BARE:
+            lower_type = "shorts" if f.thigh_bare > SHORTS_THIGH_BARE else "skirt"
+        else:
+            lower_type = "jeans" if f.lower_color in DENIM else "trousers"
+    presentation = None
+    if hair_length == "long" or lower_type == "skirt":
+        presentation = "woman"
+    elif hair_length == "short" and lower_type in ("trousers", "jeans", "shorts"):
+        presentation = "man"
+    upper_type = None
+    if f.upper_color is not None:
+        upper_type = _upper_type(f, sleeves, lower_type, presentation)
+    return PersonAttributes(
+        presentation=presentation, skin_tone=skin_tone, hair_color=f.hair_color,
+        hair_length=hair_length, upper_type=upper_type, upper_color=f.upper_color,
+        upper_pattern=None if f.upper_color is None else ("striped" if f.striped else "plain"),
+        sleeves=sleeves if f.upper_color is not None else None, lower_type=lower_type,
+        lower_color=f.lower_color, shoes_color=f.shoes_color,
+    )
 
 
 class AttributeDescriber:
@@ -201,49 +215,18 @@ class AttributeDescriber:
         check_crop(crop)
         if crop.shape[0] < MIN_CROP_HEIGHT or crop.shape[1] < 4:
             return PersonAttributes(), 0.0
-        prepared = _prepare(crop)
-        if float(prepared.lab[..., 0].std()) < FLAT_L_STD:
+        body = regions.prepare(crop)
+        if float(body.lab[..., 0].std()) < FLAT_L_STD:
             return PersonAttributes(), 0.0  # a flat patch: no person to describe
-        striped = _striped(prepared)
-        upper_color, upper_share = _upper_color(prepared, striped)
-        lower_color, lower_share = colors.name_color(prepared.region(THIGHS))
-        shoes_color, _ = colors.name_color(prepared.region(FEET), min_pixels=6)
-        hair_color, hair_length, hair_share = _hair(prepared)
-        arms = max(prepared.skin_share(box) for box in ARMS)
-        sleeves = "short" if arms > 0.12 else "long"
-        lower_type = _lower_type(prepared, lower_color, prepared.skin_share(SHINS))
-        upper_type = _upper_type(sleeves, upper_color, lower_color, lower_type)
-        if upper_type == "dress":
-            lower_type = "skirt"
-        presentation = _presentation(hair_length, lower_type, upper_type)
-        skin_tone = None
-        if prepared.face_visible:
-            skin_tone = colors.name_skin(np.median(prepared.region(FACE, garment=False), axis=0))
-        attributes = PersonAttributes(
-            presentation=presentation, skin_tone=skin_tone, hair_color=hair_color,
-            hair_length=hair_length, upper_type=upper_type, upper_color=upper_color,
-            upper_pattern="striped" if striped else "plain", sleeves=sleeves,
-            lower_type=lower_type, lower_color=lower_color, shoes_color=shoes_color,
-        )
+        features = measure(body)
+        skin_tone = colors.name_skin(body.face) if body.face is not None else None
+        attributes = decide(features, skin_tone)
         size = min(1.0, crop.shape[0] / 160.0)
-        confidence = size * float(np.mean([upper_share, lower_share, max(hair_share, 0.3)]))
-        if presentation is not None:
+        shares = [features.upper_share, features.lower_share, max(features.hair_share, 0.3)]
+        confidence = size * float(np.mean(shares))
+        if attributes.presentation is not None:
             confidence *= 0.9  # presentation is a weak cue
         return attributes, round(confidence, 3)
-
-
-def _upper_type(sleeves: str, upper: str | None, lower: str | None, lower_type: str | None) -> str:
-    if lower_type == "skirt" and upper is not None and upper == lower:
-        return "dress"
-    return "t-shirt" if sleeves == "short" else "sweater"
-
-
-def _presentation(hair_length: str | None, lower_type: str | None, upper_type: str) -> str | None:
-    if hair_length == "long" or lower_type == "skirt" or upper_type == "dress":
-        return "woman"
-    if hair_length == "short" and lower_type in ("trousers", "jeans", "shorts"):
-        return "man"
-    return None
 
 
 def check_crop(crop: object) -> None:

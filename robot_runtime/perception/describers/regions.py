@@ -1,0 +1,230 @@
+"""Body regions of a person crop and the measurements the attribute describer decides on.
+
+The crop is resized to ``WORK_HEIGHT`` rows so every measurement costs the same whatever the box
+size. A foreground mask keeps pixels unlike the background at the crop's left and right borders in
+the same row (a detector box has a margin of floor and wall on both sides); the person's vertical
+extent is then found from that mask, so box margins do not shift the regions. Regions are bands
+of standing-person proportions of that extent, measured from the top of the head:
+
+======  ===========  =================================================
+rows    region       used for
+======  ===========  =================================================
+0-4 %   crown        hair colour (front views show only a cap of hair)
+0-14 %  head         face visible? (skin share), skin tone
+13-17 % beside neck  long hair (front), 18-26 % centre: long hair (back)
+19-47 % torso, arms  upper colour, stripes, jacket opening
+36-50 % forearms     exposed skin = short sleeves
+52-62 % pelvis       lower colour
+62-69 % thighs       skirt hem (garment) vs shorts (skin)
+75-90 % shins        exposed skin = shorts or skirt
+95-100% feet         shoes colour
+======  ===========  =================================================
+
+Adapter module: cv2 for resizing and colour conversion.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Final
+
+import cv2
+import numpy as np
+
+from robot_runtime.perception import colors
+
+WORK_HEIGHT: Final[int] = 128  # crops are resized to this height [px]
+BACKGROUND_DELTA_E: Final[float] = 12.0  # farther from both border colours = foreground
+SKIN_DELTA_E: Final[float] = 5.0  # skin-coloured pixels this far from the border are foreground
+MAX_MARGIN: Final[float] = 0.08  # largest box margin above the head / below the feet [share]
+MIN_FOREGROUND: Final[float] = 0.12  # below this share the border model failed: use all pixels
+SAME_DELTA_E: Final[float] = 16.0  # two colours this close are "the same garment"
+#: Typical background colour ratios (BGR) of the venues this runs in: warm gray walls and floor.
+BACKGROUND_BGR: Final[np.ndarray] = np.array([0.93, 1.0, 1.05])
+MAX_WB_GAIN: Final[float] = 1.3
+FACE_SHARE: Final[float] = 0.25  # skin share of the head above which a face is visible
+FACE_DELTA_E: Final[float] = 18.0  # skin = within this of the face colour, when a face is seen
+
+
+@dataclass(frozen=True, slots=True)
+class Band:
+    """Rows ``y0..y1`` (fractions of the person's height) and columns ``x0..x1`` (of the crop)."""
+
+    y0: float
+    y1: float
+    x0: float = 0.0
+    x1: float = 1.0
+
+
+CROWN = Band(0.0, 0.045, 0.2, 0.8)
+HEAD = Band(0.0, 0.14, 0.15, 0.85)
+FACE = Band(0.05, 0.13, 0.35, 0.65)
+BESIDE_NECK = Band(0.135, 0.175)
+BACK_HAIR = Band(0.19, 0.26, 0.35, 0.65)
+TORSO = Band(0.19, 0.47)
+TORSO_CORE = Band(0.22, 0.45, 0.38, 0.62)
+UPPER_ARMS = Band(0.2, 0.3)
+FOREARMS = Band(0.36, 0.5)
+WAIST = Band(0.4, 0.64, 0.4, 0.6)
+UPPER_ARMS_ROWS = Band(0.22, 0.3)
+FOREARMS_ROWS = Band(0.38, 0.48)
+PELVIS = Band(0.52, 0.62, 0.25, 0.75)
+THIGHS = Band(0.63, 0.69)
+SHINS = Band(0.75, 0.9)
+FEET = Band(0.955, 1.0)
+
+
+@dataclass(frozen=True, slots=True)
+class BodyCrop:
+    """A prepared crop: ``lab`` ``(H, W, 3)`` float32, boolean ``(H, W)`` masks, person rows."""
+
+    lab: np.ndarray
+    foreground: np.ndarray
+    skin: np.ndarray
+    top: int  # first row of the person
+    bottom: int  # one past the last row
+    face: np.ndarray | None = None  # (3,) Lab skin colour of a visible face
+
+    def garment(self, band: Band) -> np.ndarray:
+        """Foreground non-skin Lab pixels of a band, or all of its foreground when skin-coloured
+        pixels dominate (a beige or brown garment the skin test also accepts)."""
+        clothed = self.pixels(band, skin=False)
+        everything = self.pixels(band, skin=None)
+        return clothed if clothed.shape[0] >= 0.3 * everything.shape[0] else everything
+
+    def _slices(self, band: Band) -> tuple[slice, slice]:
+        h = self.bottom - self.top
+        w = self.lab.shape[1]
+        y0 = self.top + int(band.y0 * h)
+        y1 = max(y0 + 1, self.top + int(round(band.y1 * h)))
+        x0 = int(band.x0 * w)
+        x1 = max(x0 + 1, int(round(band.x1 * w)))
+        return slice(y0, min(y1, self.bottom)), slice(x0, x1)
+
+    def pixels(self, band: Band, *, skin: bool | None = False) -> np.ndarray:
+        """Foreground Lab pixels ``(N, 3)`` of a band; ``skin`` False: not skin, True: only skin,
+        None: both."""
+        rows, cols = self._slices(band)
+        keep = self.foreground[rows, cols]
+        if skin is not None:
+            keep = keep & (self.skin[rows, cols] if skin else ~self.skin[rows, cols])
+        return self.lab[rows, cols][keep]
+
+    def skin_share(self, band: Band) -> float:
+        """Share of the band's foreground pixels that are skin."""
+        rows, cols = self._slices(band)
+        foreground = self.foreground[rows, cols]
+        total = int(foreground.sum())
+        return float((self.skin[rows, cols] & foreground).sum() / total) if total else 0.0
+
+    def share_near(self, band: Band, reference: np.ndarray, delta_e: float = SAME_DELTA_E) -> float:
+        """Share of the band's foreground pixels within ``delta_e`` of a ``(3,)`` Lab colour."""
+        lab = self.pixels(band, skin=None)
+        if lab.shape[0] == 0:
+            return 0.0
+        return float((np.linalg.norm(lab - reference, axis=1) < delta_e).mean())
+
+    def row_colors(self, band: Band) -> np.ndarray:
+        """Median Lab colour of each row of a band's foreground: ``(rows, 3)`` (NaN if empty)."""
+        rows, cols = self._slices(band)
+        lab = self.lab[rows, cols]
+        keep = self.foreground[rows, cols] & ~self.skin[rows, cols]
+        out = np.full((lab.shape[0], 3), np.nan, dtype=np.float32)
+        for i in range(lab.shape[0]):
+            if keep[i].any():
+                out[i] = np.median(lab[i][keep[i]], axis=0)
+        return out
+
+
+def prepare(crop: np.ndarray) -> BodyCrop:
+    """Resize, convert to Lab, estimate foreground, skin and the person's vertical extent."""
+    h, w = crop.shape[:2]
+    width = int(np.clip(round(w * WORK_HEIGHT / h), 8, 2 * WORK_HEIGHT))
+    small = white_balanced(cv2.resize(crop, (width, WORK_HEIGHT), interpolation=cv2.INTER_AREA))
+    lab = colors.to_lab(small)
+    edge = max(1, width // 20)
+    left = np.median(lab[:, :edge], axis=1, keepdims=True)
+    right = np.median(lab[:, -edge:], axis=1, keepdims=True)
+    distance = np.minimum(np.linalg.norm(lab - left, axis=2), np.linalg.norm(lab - right, axis=2))
+    generic_skin = colors.skin_like(lab.reshape(-1, 3)).reshape(lab.shape[:2])
+    foreground = (distance > BACKGROUND_DELTA_E) | (generic_skin & (distance > SKIN_DELTA_E))
+    foreground[:, :edge] = False
+    foreground[:, -edge:] = False
+    if foreground.mean() < MIN_FOREGROUND:  # no usable border model (tight box, flat scene)
+        foreground = np.ones_like(foreground)
+    rows = np.flatnonzero(foreground[:, width // 4 : width - width // 4].mean(axis=1) > 0.08)
+    top, bottom = (int(rows[0]), int(rows[-1]) + 1) if rows.size >= 8 else (0, WORK_HEIGHT)
+    top = min(top, int(MAX_MARGIN * WORK_HEIGHT))  # a missed head must not shift every band
+    bottom = max(bottom, WORK_HEIGHT - int(MAX_MARGIN * WORK_HEIGHT))
+    skin = generic_skin & foreground
+    body = BodyCrop(lab=lab, foreground=foreground, skin=skin, top=top, bottom=bottom)
+    face = body.pixels(FACE, skin=True)
+    if face.shape[0] >= FACE_SHARE * max(1, body.pixels(FACE, skin=None).shape[0]):
+        # This person's skin tightens the generic test. Dark and brown hair passes the generic
+        # test too, and is darker than the face: the brighter half of the candidates is face.
+        reference = np.median(face[face[:, 0] >= np.median(face[:, 0])], axis=0)
+        skin &= np.linalg.norm(lab - reference, axis=2) < FACE_DELTA_E
+        return BodyCrop(lab=lab, foreground=foreground, skin=skin, top=top, bottom=bottom,
+                        face=reference)
+    return body
+
+
+def colour_width(body: BodyCrop, band: Band, reference: np.ndarray,
+                 delta_e: float = SAME_DELTA_E) -> float:
+    """Mean number of pixels per row of a band within ``delta_e`` of a ``(3,)`` Lab colour."""
+    rows, cols = body._slices(band)
+    near = np.linalg.norm(body.lab[rows, cols] - reference, axis=2) < delta_e
+    return float(near.sum(axis=1).mean()) if near.size else 0.0
+
+
+def garment_bottom(body: BodyCrop, upper: np.ndarray, lower: np.ndarray) -> float | None:
+    """Where the upper garment gives way to the lower one down the body centre [height share].
+
+    ``None`` when the two garments are too alike to tell (``SAME_DELTA_E`` apart or closer).
+    """
+    if float(np.linalg.norm(upper - lower)) <= SAME_DELTA_E:
+        return None
+    rows, cols = body._slices(WAIST)
+    lab = body.lab[rows, cols]
+    upper_like = (np.linalg.norm(lab - upper, axis=2) < np.linalg.norm(lab - lower, axis=2))
+    below = np.flatnonzero(upper_like.mean(axis=1) < 0.5)
+    if below.size == 0:
+        return None
+    return (rows.start + int(below[0]) - body.top) / max(1, body.bottom - body.top)
+
+
+def white_balanced(image: np.ndarray) -> np.ndarray:
+    """Gray-world white balance on the crop's left and right borders (the background).
+
+    Per-channel gains map the border's median colour to ``BACKGROUND_BGR`` ratios (green gain
+    fixed at 1, so brightness is kept); gains are clamped to ``MAX_WB_GAIN`` either way, so a
+    coloured background (a booth, another person) cannot repaint the garments.
+    """
+    edge = max(2, image.shape[1] // 8)
+    border = np.concatenate([image[:, :edge], image[:, -edge:]], axis=1).reshape(-1, 3)
+    median = np.maximum(np.median(border, axis=0), 8.0)
+    gains = BACKGROUND_BGR / BACKGROUND_BGR[1] * median[1] / median
+    gains = np.clip(gains, 1.0 / MAX_WB_GAIN, MAX_WB_GAIN)
+    return np.clip(image.astype(np.float32) * gains.astype(np.float32), 0, 255).astype(np.uint8)
+
+
+def lit_pixels(lab: np.ndarray, keep: float = 0.6) -> np.ndarray:
+    """The brightest ``keep`` share of ``(N, 3)`` pixels: the lit side of a shaded garment."""
+    if lab.shape[0] < 8:
+        return lab
+    threshold = np.quantile(lab[:, 0], 1.0 - keep)
+    return lab[lab[:, 0] >= threshold]
+
+
+def striped(body: BodyCrop, min_amplitude: float = 9.0) -> bool:
+    """Periodic luminance down the torso centre: at least 4 alternations of a large swing."""
+    profile = body.row_colors(TORSO_CORE)[:, 0]
+    profile = profile[~np.isnan(profile)]
+    if profile.size < 10:
+        return False
+    detrended = profile - np.convolve(profile, np.ones(7) / 7, mode="same")
+    core = detrended[3:-3]
+    if np.ptp(core) < min_amplitude:
+        return False
+    signs = np.sign(core[np.abs(core) > min_amplitude / 4])
+    return int(np.count_nonzero(np.diff(signs))) >= 4
