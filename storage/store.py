@@ -294,11 +294,12 @@ class Store(StoreReader):
         clusters: Sequence[ClusterRecord] = (),
         merges: Sequence[MergeRecord] = (),
     ) -> None:
-        """One clustering step in one transaction: observations, then cluster records, then merges.
+        """One clustering step in one transaction: observations, then merges, then records.
 
-        In this order the clustering core's records (with its member counts) have the last word
-        over the store's own bookkeeping. Same semantics as :meth:`add_observations`,
-        :meth:`put_cluster` and :meth:`record_merge`; all or nothing.
+        In this order the clustering core's cluster records (with its member counts, summaries
+        and votes after the merges) have the last word over the store's own bookkeeping, and a
+        record of a cluster merged away in the same step is ignored. Same semantics as
+        :meth:`add_observations`, :meth:`record_merge` and :meth:`put_cluster`; all or nothing.
         """
         dtype, max_thumb = self._config.embedding_dtype, self._config.max_thumbnail_bytes
         rows = [writes.observation_row(obs, cid, dtype, max_thumb) for obs, cid in observations]
@@ -313,11 +314,11 @@ class Store(StoreReader):
 
         def body(conn: sqlite3.Connection) -> None:
             writes.insert_observations(conn, rows, self._note_origin)
+            for merge in merges:
+                apply_merge(conn, merge, self._note_origin)
             for row in cluster_rows:
                 if not writes.upsert_cluster(conn, row):
                     logger.debug("cluster record %s ignored: it was merged away", row[0])
-            for merge in merges:
-                apply_merge(conn, merge, self._note_origin)
 
         protect = frozenset(r[3] for r in rows) | frozenset(r[0] for r in cluster_rows)
         self._write("commit", body, protect=protect)

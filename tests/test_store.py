@@ -341,3 +341,16 @@ def test_evicted_clusters_are_reported(tmp_path: Path) -> None:
     assert store.take_evicted() == ["r1:c0", "r1:c1"]
     assert store.take_evicted() == []
     store.close()
+
+
+def test_commit_applies_merges_before_the_cores_records(store: Store) -> None:
+    rng = np.random.default_rng(0)
+    for cid in ("r1:a", "r1:a", "r1:b"):
+        store.add_observation(make_observation(store.next_seq(), rng=rng), cid)
+    survivor = make_cluster("r1:a", rng=rng, t=3.0, members=3)  # the core's count after merging
+    store.commit(
+        merges=[MergeRecord("r1:b", "r1:a", 3.0, "r1", store.next_seq())],
+        clusters=[survivor, make_cluster("r1:b", rng=rng)],  # a record of the absorbed: ignored
+    )
+    assert [(c.cluster_id, c.member_count) for c in store.clusters()] == [("r1:a", 3)]
+    assert len(store.members("r1:b")) == 3
