@@ -22,7 +22,7 @@ import numpy as np
 from robot_runtime.config.tracker import TrackerConfig
 from robot_runtime.errors import InputError
 from robot_runtime.ports import Detector
-from robot_runtime.types import TrackedBox
+from robot_runtime.types import Frame, TrackedBox
 
 logger = logging.getLogger(__name__)
 
@@ -66,17 +66,11 @@ def track_images(
     Yields:
         The tracker's output for each frame.
     """
-    from robot_runtime.perception.cmc import SparseFlowCMC
-    from robot_runtime.perception.tracking import Tracker, color_embeddings
+    from robot_runtime.perception.tracking_stage import TrackingStage
 
-    tracker = Tracker(config, fps)
-    cmc = SparseFlowCMC.from_config(config) if config.cmc == "sparse" else None
+    stage = TrackingStage(config, fps)
     for index, image in enumerate(images):
-        detections = detector.detect(image)
-        boxes = np.array([d.box for d in detections]).reshape(-1, 4)
-        warp = cmc.estimate(image, [d.box for d in detections]) if cmc else None
-        features = color_embeddings(image, boxes) if config.appearance else None
-        yield tracker.update(detections, index / fps, warp=warp, features=features)
+        yield stage.step(Frame(image, index / fps, index), detector.detect(image))
 
 
 def run_track(args: argparse.Namespace) -> int:
