@@ -64,11 +64,29 @@ def decode_embedding(blob: bytes, scale: float | None) -> np.ndarray:
 
 
 def decode_embeddings(rows: Iterable[tuple[bytes, float | None]]) -> np.ndarray:
-    """Decode many ``(blob, scale)`` pairs of equal dimension into an ``(N, D)`` float32 array."""
-    vectors = [decode_embedding(blob, scale) for blob, scale in rows]
-    if not vectors:
+    """Decode many ``(blob, scale)`` pairs into an ``(N, D)`` float32 array of unit rows.
+
+    Vectorized (one ``frombuffer`` for all rows) when every row has the same encoding and
+    size, which is the normal case; rows of mixed sizes raise ``ValueError``.
+    """
+    pairs = list(rows)
+    if not pairs:
         return np.zeros((0, 0), dtype=np.float32)
-    return np.stack(vectors)
+    sizes = {len(blob) for blob, _ in pairs}
+    kinds = {scale is None for _, scale in pairs}
+    if len(sizes) != 1 or len(kinds) != 1:
+        vectors = [decode_embedding(blob, scale) for blob, scale in pairs]
+        if len({v.shape for v in vectors}) != 1:
+            raise ValueError("embeddings of different dimensions cannot be stacked")
+        return np.stack(vectors)
+    joined = b"".join(blob for blob, _ in pairs)
+    if kinds == {True}:
+        values = np.frombuffer(joined, dtype="<f2").astype(np.float32).reshape(len(pairs), -1)
+    else:
+        scales = np.array([scale for _, scale in pairs], dtype=np.float32)[:, None]
+        values = np.frombuffer(joined, dtype=np.int8).reshape(len(pairs), -1) * scales
+    norms = np.linalg.norm(values, axis=1, keepdims=True)
+    return values / np.where(norms > 0, norms, 1.0)
 
 
 def encode_attributes(attributes: PersonAttributes) -> str:
@@ -94,9 +112,9 @@ def encode_votes(votes: Mapping[str, Mapping[str, float]]) -> str:
 def decode_votes(text: str) -> dict[str, dict[str, float]]:
     """Inverse of :func:`encode_votes`."""
     data = json.loads(text)
-    if not isinstance(data, dict):
-        raise ValueError("attribute_votes: expected a JSON object")
-    return {str(k): {str(v): float(w) for v, w in inner.items()} for k, inner in data.items()}
+    if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
+        raise ValueError("attribute_votes: expected a JSON object of objects")
+    return data  # written by encode_votes: str keys, float weights
 
 
 def add_votes(

@@ -34,37 +34,45 @@ _CLUSTER_COLUMNS = (
 _BUSY_TIMEOUT_MS = 5_000
 
 
-def row_to_observation(row: tuple) -> Observation:
-    """Build an :class:`Observation` from a row of ``_OBS_COLUMNS`` (cluster id excluded)."""
-    return Observation(
-        obs_id=row[0],
-        origin=row[1],
-        seq=int(row[2]),
-        track_id=int(row[3]),
-        t=float(row[4]),
-        frame=int(row[5]),
-        box=(float(row[6]), float(row[7]), float(row[8]), float(row[9])),
-        text=row[10],
-        attributes=codec.decode_attributes(row[11]),
-        embedding=codec.decode_embedding(row[12], row[13]),
-        confidence=float(row[14]),
-        thumbnail=row[15],
-    )
+def rows_to_observations(rows: list[tuple]) -> list[Observation]:
+    """Build :class:`Observation` objects from rows of ``_OBS_COLUMNS`` (embeddings in bulk)."""
+    embeddings = codec.decode_embeddings((row[12], row[13]) for row in rows)
+    return [
+        Observation(
+            obs_id=row[0],
+            origin=row[1],
+            seq=int(row[2]),
+            track_id=int(row[3]),
+            t=float(row[4]),
+            frame=int(row[5]),
+            box=(float(row[6]), float(row[7]), float(row[8]), float(row[9])),
+            text=row[10],
+            attributes=codec.decode_attributes(row[11]),
+            embedding=embedding,
+            confidence=float(row[14]),
+            thumbnail=row[15],
+        )
+        for row, embedding in zip(rows, embeddings, strict=True)
+    ]
 
 
-def row_to_cluster(row: tuple) -> ClusterRecord:
-    """Build a :class:`ClusterRecord` from a row of ``_CLUSTER_COLUMNS``."""
-    return ClusterRecord(
-        cluster_id=row[0],
-        summary=row[1],
-        embedding=codec.decode_embedding(row[2], row[3]),
-        attribute_votes=codec.decode_votes(row[4]),
-        member_count=int(row[5]),
-        first_seen=float(row[6]),
-        last_seen=float(row[7]),
-        robots=codec.decode_robots(row[8]),
-        revision=int(row[9]),
-    )
+def rows_to_clusters(rows: list[tuple]) -> list[ClusterRecord]:
+    """Build :class:`ClusterRecord` objects from rows of ``_CLUSTER_COLUMNS``."""
+    embeddings = codec.decode_embeddings((row[2], row[3]) for row in rows)
+    return [
+        ClusterRecord(
+            cluster_id=row[0],
+            summary=row[1],
+            embedding=embedding,
+            attribute_votes=codec.decode_votes(row[4]),
+            member_count=int(row[5]),
+            first_seen=float(row[6]),
+            last_seen=float(row[7]),
+            robots=codec.decode_robots(row[8]),
+            revision=int(row[9]),
+        )
+        for row, embedding in zip(rows, embeddings, strict=True)
+    ]
 
 
 class StoreReader:
@@ -149,7 +157,7 @@ class StoreReader:
             row = conn.execute(
                 f"SELECT {_CLUSTER_COLUMNS} FROM clusters WHERE cluster_id = ?", (target,)
             ).fetchone()
-            return row_to_cluster(row) if row else None
+            return rows_to_clusters([row])[0] if row else None
 
     def clusters(self) -> list[ClusterRecord]:
         """Every live (not absorbed, not evicted) cluster, most recently seen first."""
@@ -157,7 +165,7 @@ class StoreReader:
             rows = conn.execute(
                 f"SELECT {_CLUSTER_COLUMNS} FROM clusters ORDER BY last_seen DESC, cluster_id"
             ).fetchall()
-            return [row_to_cluster(row) for row in rows]
+            return rows_to_clusters(rows)
 
     def members(self, cluster_id: str, limit: int | None = None) -> list[Observation]:
         """Kept observations of a cluster (after merges), newest first; at most ``limit``."""
@@ -168,7 +176,7 @@ class StoreReader:
                 "ORDER BY t DESC, seq DESC LIMIT ?",
                 (target, -1 if limit is None else max(0, int(limit))),
             ).fetchall()
-            return [row_to_observation(row) for row in rows]
+            return rows_to_observations(rows)
 
     def thumbnail(self, cluster_id: str) -> bytes | None:
         """Best JPEG of a cluster: the kept thumbnail with the highest confidence x box area."""
@@ -216,7 +224,7 @@ class StoreReader:
                     "ORDER BY seq LIMIT ?",
                     (origin, int(vector.get(origin, 0)), limit - len(out)),
                 ).fetchall()
-                out.extend((row_to_observation(row), row[16]) for row in rows)
+                out.extend(zip(rows_to_observations(rows), (row[16] for row in rows), strict=True))
         return out
 
     def merges_after(self, vector: Mapping[str, int], limit: int) -> list[MergeRecord]:

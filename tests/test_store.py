@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from robot_runtime.config.store import StoreConfig
-from robot_runtime.errors import InputError
+from robot_runtime.errors import InputError, StoreError
 from robot_runtime.types import MergeRecord
 from storage import codec
 from storage.migrations import LATEST_VERSION
@@ -354,3 +354,28 @@ def test_commit_applies_merges_before_the_cores_records(store: Store) -> None:
     )
     assert [(c.cluster_id, c.member_count) for c in store.clusters()] == [("r1:a", 3)]
     assert len(store.members("r1:b")) == 3
+
+
+def test_pending_migrations_are_applied_at_open_in_order(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from storage import migrations
+
+    path = tmp_path / "s.sqlite"
+    Store.open(path, StoreConfig(), "r1").close()
+    extra = migrations.Migration(
+        LATEST_VERSION + 1, "test: an index", ("CREATE INDEX observations_by_t ON observations(t)",)
+    )
+    monkeypatch.setattr(migrations, "MIGRATIONS", (*migrations.MIGRATIONS, extra))
+    monkeypatch.setattr(migrations, "LATEST_VERSION", extra.version)
+    Store.open(path, StoreConfig(), "r1").close()
+    conn = sqlite3.connect(path)
+    names = [r[0] for r in conn.execute("SELECT name FROM schema_migrations ORDER BY version")]
+    indexes = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='index'")}
+    conn.close()
+    assert names[-1] == "test: an index" and len(names) == extra.version
+    assert "observations_by_t" in indexes
+    broken = migrations.Migration(extra.version + 2, "gap", ())
+    monkeypatch.setattr(migrations, "MIGRATIONS", (*migrations.MIGRATIONS, broken))
+    with pytest.raises(StoreError, match="numbered"):
+        Store.open(path, StoreConfig(), "r1")

@@ -87,6 +87,38 @@ def _bytes_per_observation(root: Path, name: str, dtype: str, thumbnail: bytes |
     return (used - empty) / SIZE_OBSERVATIONS
 
 
+def _full_store(root: Path) -> tuple[float, float, float]:
+    """A store at its default cluster bound (5,000 clusters, 4 members each).
+
+    Returns:
+        ms to load every cluster (``clusters()``), ms of one ``enforce_bounds`` pass that has to
+        evict (one cluster over the bound) and ms of one pass with nothing to do.
+    """
+    config = StoreConfig(enforce_every=1_000_000)
+    store = Store.open(root / "full.sqlite", config, "r1")
+    rng = np.random.default_rng(3)
+    items = [
+        (make_observation(store.next_seq(), rng=rng), f"r1:c{i // 4}")
+        for i in range(4 * config.max_clusters)
+    ]
+    for chunk in range(0, len(items), 1_000):
+        store.add_observations(items[chunk : chunk + 1_000])
+    start = time.perf_counter()
+    loaded = store.clusters()
+    load_ms = (time.perf_counter() - start) * 1e3
+    assert len(loaded) == config.max_clusters
+    store.add_observation(make_observation(store.next_seq(), rng=rng), "r1:extra")
+    start = time.perf_counter()
+    report = store.enforce_bounds()
+    evict_ms = (time.perf_counter() - start) * 1e3
+    assert report.clusters_evicted == 1
+    start = time.perf_counter()
+    store.enforce_bounds()
+    idle_ms = (time.perf_counter() - start) * 1e3
+    store.close()
+    return load_ms, evict_ms, idle_ms
+
+
 def run() -> list[tuple[str, float, str, str]]:
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
@@ -115,5 +147,11 @@ def run() -> list[tuple[str, float, str, str]]:
                 "B",
                 "report",
             ),
+        ]
+        load_ms, evict_ms, idle_ms = _full_store(root)
+        rows += [
+            ("clusters(): load 5,000 clusters", load_ms, "ms", "-"),
+            ("enforce_bounds, 5,000 clusters, evicting 1", evict_ms, "ms", "-"),
+            ("enforce_bounds, 5,000 clusters, nothing to do", idle_ms, "ms", "-"),
         ]
     return rows
