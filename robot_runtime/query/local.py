@@ -16,26 +16,27 @@ from robot_runtime.query.engine import ClusterSource, QueryEngine
 
 def load_embedder(config: EmbedderConfig) -> Embedder:
     """The project's MiniLM embedder for ``config``."""
-    try:
+    try:  # onnxruntime and tokenizers load only here, not for `tdsp query --socket`
         module = importlib.import_module("robot_runtime.perception.embedder")
     except ImportError as error:
         raise ModelError(f"sentence embedder unavailable: {error}") from None
-    build = getattr(module, "build_embedder", None)
-    if build is not None:
-        return build(config)  # type: ignore[no-any-return]
-    for name in ("MiniLMEmbedder", "OnnxEmbedder", "SentenceEmbedder"):
-        cls = getattr(module, name, None)
-        if cls is not None:
-            return cls(config)  # type: ignore[no-any-return]
-    raise ModelError("robot_runtime.perception.embedder exposes no embedder")
+    return module.MiniLmEmbedder.from_config(config)  # type: ignore[no-any-return]
 
 
 def local_engine(source: ClusterSource, config_path: str | None = None) -> QueryEngine:
     """A :class:`QueryEngine` over ``source`` with the configured embedder and parser."""
+    return local_engine_for(source, load_config(config_path) if config_path else DaemonConfig())
+
+
+def local_engine_for(source: ClusterSource, config: DaemonConfig,
+                     embedder: Embedder | None = None) -> QueryEngine:
+    """A :class:`QueryEngine` over ``source`` for a loaded configuration.
+
+    ``embedder``: share one already loaded (onnxruntime sessions are thread-safe).
+    """
     from robot_runtime.perception.textparse import parse_attributes
 
-    config = load_config(config_path) if config_path else DaemonConfig()
-    embedder = load_embedder(config.embedder)
+    embedder = embedder or load_embedder(config.embedder)
     return QueryEngine(
         source,
         embed=lambda texts: embedder.embed(texts),

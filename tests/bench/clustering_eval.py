@@ -277,6 +277,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--sweep", action="store_true", help="threshold sweep on the sweep seeds")
     parser.add_argument("--compare", action="store_true", help="defaults on the held-out seeds")
     parser.add_argument("--hybrid-only", action="store_true", help="sweep: skip paper mode")
+    parser.add_argument("--ablation", action="store_true", help="hybrid parts off, held-out seeds")
     args = parser.parse_args(argv)
     embed = minilm_embedder()
     if args.sweep:
@@ -291,7 +292,29 @@ def main(argv: list[str]) -> int:
                 for s in EVAL_SEEDS
             ]
             print(mode, json.dumps({k: round(v, 3) for k, v in mean_metrics(rows).items()}))
+    if args.ablation:
+        for name, row in ablation(EVAL_SEEDS, embed).items():
+            print(name, json.dumps({k: round(v, 3) for k, v in row.items()}))
     return 0
+
+
+def ablation(seeds: Sequence[int], embed: Embed) -> dict[str, dict[str, float]]:
+    """Hybrid defaults with one part switched off at a time."""
+    streams = [synthetic_stream(s, embed=embed) for s in seeds]
+    default = ClusteringConfig()
+    variants = {
+        "hybrid (defaults)": (default, True),
+        "no cannot-links": (default, False),
+        "no consolidation": (default.model_copy(update={"consolidate_every_s": 0.0}), True),
+        "no attributes (cosine to centroid, threshold 0.75)": (
+            default.model_copy(update={"attribute_weight": 0.0, "hybrid_threshold": 0.75,
+                                       "consolidate_threshold": 0.75}), True),
+        "paper (defaults)": (ClusteringConfig(mode="paper"), True),
+    }
+    return {
+        name: mean_metrics([run_engine(s, config, embed, use_constraints=c) for s in streams])
+        for name, (config, c) in variants.items()
+    }
 
 
 if __name__ == "__main__":
