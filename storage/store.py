@@ -242,6 +242,17 @@ class Store(StoreReader):
         if origin == self._robot_id and seq >= self._next_seq:
             self._next_seq = seq + 1
 
+    def advance_origin(self, origin: str, seq: int) -> None:
+        """Record that every event of ``origin`` up to ``seq`` is held (or was skipped on purpose).
+
+        The swarm exchange calls this after applying a peer's chunk covering ``(from, seq]``,
+        since a range may contain events this store does not keep (evicted at the sender,
+        duplicates). The version vector never moves back.
+        """
+        if not origin or seq < 0:
+            raise InputError(f"advance_origin: need an origin and seq >= 0, got {origin!r}, {seq}")
+        self._write("advance_origin", lambda conn: self._note_origin(conn, origin, int(seq)))
+
     # ---- writes ----------------------------------------------------------------------------
 
     def add_observation(self, obs: Observation, cluster_id: str) -> None:

@@ -379,3 +379,14 @@ def test_pending_migrations_are_applied_at_open_in_order(
     monkeypatch.setattr(migrations, "MIGRATIONS", (*migrations.MIGRATIONS, broken))
     with pytest.raises(StoreError, match="numbered"):
         Store.open(path, StoreConfig(), "r1")
+
+
+def test_advance_origin_moves_the_vector_forward_only(store: Store) -> None:
+    store.add_observation(make_observation(4, origin="r2"), "r2:c1")
+    store.advance_origin("r2", 9)
+    store.advance_origin("r2", 2)
+    assert store.version_vector() == {"r2": 9}
+    store.advance_origin("r1", 50)  # our own origin: the counter jumps past it
+    assert store.next_seq() == 51
+    with pytest.raises(InputError):
+        store.advance_origin("", 3)
