@@ -91,7 +91,7 @@ JPEG_1PX = bytes.fromhex(
 )
 
 
-def build_store(path: object, views: int = 3) -> dict[str, str]:
+def build_store(path: object, views: int = 3, embed: object = None) -> dict[str, str]:
     """A real store with ``views`` observations of each of ``PEOPLE`` (clustered by the hybrid
     engine on bag-of-words embeddings); the green person's views carry a thumbnail.
 
@@ -106,7 +106,8 @@ def build_store(path: object, views: int = 3) -> dict[str, str]:
     from robot_runtime.summaries import ConsensusSummarizer
     from storage.store import Store
 
-    engine = ClusterEngine(ClusteringConfig(), "r1", bag_embed, ConsensusSummarizer())
+    embed_fn = bag_embed if embed is None else embed
+    engine = ClusterEngine(ClusteringConfig(), "r1", embed_fn, ConsensusSummarizer())  # type: ignore[arg-type]
     clusters: dict[str, str] = {}
     with Store.open(path, StoreConfig(), "r1") as store:  # type: ignore[arg-type]
         seq = 0
@@ -114,6 +115,8 @@ def build_store(path: object, views: int = 3) -> dict[str, str]:
             for _ in range(views):
                 seq += 1
                 obs = observation(store.next_seq(), attrs, track_id=track, t=float(seq))
+                if embed is not None:
+                    obs = replace(obs, embedding=embed_fn([obs.text])[0])  # type: ignore[operator]
                 if name == "green":
                     obs = replace(obs, thumbnail=JPEG_1PX)
                 result = engine.assign(obs)

@@ -84,3 +84,29 @@ def test_db_mode_reads_a_foreign_file_as_an_error(tmp_path: Path,
     junk.write_bytes(b"not a database at all" * 100)
     assert main(["query", "a man", "--db", str(junk)]) == 1
     assert "junk.sqlite" in capsys.readouterr().err
+
+
+def test_db_mode_ranks_a_store_file_with_minilm(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from robot_runtime.config import EmbedderConfig
+    from robot_runtime.query.local import load_embedder
+
+    embedder = load_embedder(EmbedderConfig())
+    db = tmp_path / "copied.sqlite"
+    clusters = build_store(db, embed=embedder.embed)
+    before = db.read_bytes()
+    assert main(["query", "a person with red shirt and black skirt", "--db", str(db), "--json",
+                 "--k", "2"]) == 0
+    hits = json.loads(capsys.readouterr().out)
+    assert hits[0]["cluster_id"] == clusters["red"] and len(hits) == 2
+    assert db.read_bytes() == before  # read-only
+
+
+def test_db_mode_with_another_embedding_size_is_a_clear_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    db = tmp_path / "bag.sqlite"
+    build_store(db)  # 64-dimensional bag-of-words vectors
+    assert main(["query", "a man", "--db", str(db)]) == 1
+    assert "dimensions" in capsys.readouterr().err
