@@ -390,3 +390,18 @@ def test_advance_origin_moves_the_vector_forward_only(store: Store) -> None:
     assert store.next_seq() == 51
     with pytest.raises(InputError):
         store.advance_origin("", 3)
+
+
+def test_every_table_and_column_is_documented(store: Store) -> None:
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "store.md").read_text()
+    conn = sqlite3.connect(store.path)
+    tables = [r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")]
+    missing = [
+        f"{table}.{column}"
+        for table in tables
+        for (column,) in conn.execute(f"SELECT name FROM pragma_table_info('{table}')")
+        if f"`{column}`" not in doc and column not in doc.split(f"**`{table}`**")[-1][:600]
+    ]
+    missing += [t for t in tables if f"**`{t}`**" not in doc]
+    conn.close()
+    assert missing == []
