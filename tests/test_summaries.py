@@ -96,3 +96,10 @@ def test_openai_unreachable_falls_back() -> None:
     summarizer = OpenAISummarizer(config)
     assert summarizer.summarize(MEMBERS) == ConsensusSummarizer().summarize(MEMBERS)
     assert summarizer.failures == 1
+
+
+def test_openai_single_description_is_its_own_summary() -> None:
+    with OpenAITestServer() as server:
+        one = [desc(PA(upper_color="red"), text="  a man in a red coat ")]
+        assert make(server).summarize(one) == "a man in a red coat"
+        assert server.requests == []

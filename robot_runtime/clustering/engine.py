@@ -40,6 +40,8 @@ Embed = Callable[[list[str]], np.ndarray]
 SEEN_OBSERVATIONS = 20_000
 #: Absorbed cluster ids remembered (``resolve`` follows them).
 ALIASES = 20_000
+#: Summaries regenerated per tick at most (bounds a tick's time with an LLM summarizer).
+SUMMARIES_PER_TICK = 32
 
 
 @dataclass(frozen=True, slots=True)
@@ -149,6 +151,9 @@ class ClusterEngine:
     ) -> Assignment:
         """Put one observation in a cluster.
 
+        Debounced summaries are regenerated in :meth:`tick`, not here, so a slow LLM summarizer
+        never delays an assignment (paper mode regenerates the joined cluster's at once).
+
         Args:
             obs: the new observation (embedding ``(D,)`` L2-normalized).
             co_visible_tracks: other track ids of the same robot seen in the same frame; they
@@ -164,7 +169,7 @@ class ClusterEngine:
             if other != obs.track_id:
                 self._tracks.link(key, (obs.origin, other))
         attributes = self.space.encode_attributes(obs.attributes)
-        changed = self._refresh_due(obs.t)
+        changed: list[ClusterRecord] = []
         entry = self._tracks.entry(key)
         cluster_id, reason, score = self._choose(key, entry.cluster_id, embedding, attributes)
         created = cluster_id is None
@@ -300,6 +305,8 @@ class ClusterEngine:
         due = [
             c for c, since in self._dirty.items() if force or now - since >= self.summary_debounce_s
         ]
+        if not force:
+            due = due[:SUMMARIES_PER_TICK]
         out = []
         for cluster_id in due:
             del self._dirty[cluster_id]

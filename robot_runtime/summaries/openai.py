@@ -76,8 +76,11 @@ class OpenAISummarizer:
         self.requests = 0
 
     def summarize(self, descriptions: Sequence[Description]) -> str:
+        """The LLM's merged sentence; one description is its own summary (no request)."""
         if not descriptions:
             return self.fallback.summarize(descriptions)
+        if len(descriptions) == 1 and descriptions[0].text.strip():
+            return descriptions[0].text.strip()[:MAX_REPLY_CHARS]
         self.requests += 1
         try:
             return self._ask(descriptions)
