@@ -164,3 +164,32 @@ def simulated_samples(scenario: str = "fifty-people", frames: int = 60, seed: in
                 count += 1
                 if max_samples is not None and count >= max_samples:
                     return
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m hil.evaluation.describer [--scenario S] [--frames N] [--seed K] [--dir D]``."""
+    import argparse
+
+    from robot_runtime.perception.describers import AttributeDescriber
+
+    parser = argparse.ArgumentParser(description="describer accuracy on rendered HIL crops")
+    parser.add_argument("--scenario", default="fifty-people")
+    parser.add_argument("--frames", type=int, default=40)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--dir", help="score a `tdsp hil render` output directory instead")
+    parser.add_argument("--min-height", type=int, default=80)
+    args = parser.parse_args(argv)
+    if args.dir:
+        samples = rendered_samples(args.dir, min_height_px=args.min_height)
+    else:
+        samples = simulated_samples(args.scenario, frames=args.frames, seed=args.seed,
+                                    stride=10, min_height_px=args.min_height)
+    keys = EVAL_KEYS + ("sleeves", "hair_color", "hair_length", "shoes_color", "presentation")
+    result = evaluate(AttributeDescriber(), samples, keys=keys)
+    print(f"{result.samples} crops >= {args.min_height} px tall, >= 90 % visible")
+    print(result.table())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

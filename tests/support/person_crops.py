@@ -61,8 +61,10 @@ def draw_person(
         x0 = cx + side * sx(0.22) - (sx(0.1) if side < 0 else 0)
         cv2.rectangle(img, (x0, sy(0.17)), (x0 + sx(0.1), sy(0.5)), skin, -1)
         cv2.rectangle(img, (x0, sy(0.17)), (x0 + sx(0.1), sy(0.28 if short else 0.48)), upper, -1)
-    # torso
-    cv2.rectangle(img, (cx - sx(0.22), sy(0.16)), (cx + sx(0.22), sy(0.5)), upper, -1)
+    # torso, narrower at the waist
+    torso = np.array([[cx - sx(0.22), sy(0.16)], [cx + sx(0.22), sy(0.16)],
+                      [cx + sx(0.17), sy(0.5)], [cx - sx(0.17), sy(0.5)]], np.int32)
+    cv2.fillPoly(img, [torso], upper)
     if a.upper_pattern == "striped":
         second = "white" if a.upper_color not in ("white", "beige") else "navy"
         stripe = _bgr(COLOR_RGB[second], gain)

@@ -35,11 +35,12 @@ logger = logging.getLogger(__name__)
 
 MIN_CROP_HEIGHT: Final[int] = 24  # below this nothing is said [px]
 FLAT_L_STD: Final[float] = 3.0  # a crop with less L* spread than this shows nothing
-FOREARM_SKIN: Final[float] = 0.2  # forearm-band skin share above which sleeves are short
 SKIRT_FILL: Final[float] = 0.45  # garment share at the thighs above which bare legs mean a skirt
 LONG_HAIR_BESIDE_NECK: Final[float] = 0.3  # hair share beside the neck -> long hair
 LONG_HAIR_BACK: Final[float] = 0.5  # hair share down the upper back -> long hair
-SHORT_SLEEVE_RATIO: Final[float] = 0.45  # narrower garment at the forearms: bare forearms
+#: Top-colour width at the forearms over that at the upper arms below which sleeves are short
+#: (a short sleeve ends above the elbow; skin tests miss pale skin under a colour cast).
+SHORT_SLEEVE_RATIO: Final[float] = 0.78
 SHIN_BARE: Final[float] = 0.7  # shin share unlike the lower garment above which legs are bare
 SHORTS_THIGH_BARE: Final[float] = 0.8  # bare thighs too: shorts (a skirt covers them)
 LONG_TOP_BOTTOM: Final[float] = 0.5  # a top ending below this height share is a jacket
@@ -113,9 +114,13 @@ def measure(body: regions.BodyCrop) -> BodyFeatures:
     core = body.pixels(regions.TORSO_CORE, skin=None)
     upper_lab = np.median(core, axis=0) if core.shape[0] >= 5 else None
     sleeve_ratio, bottom = 1.0, None
-    if upper_lab is not None:
-        upper_arms = regions.colour_width(body, regions.UPPER_ARMS_ROWS, upper_lab)
-        forearms = regions.colour_width(body, regions.FOREARMS_ROWS, upper_lab)
+    if upper_lab is not None and upper_color is not None:
+        index: tuple[int, ...] = (colors.COLORS.index(upper_color),)
+        if is_striped:  # count the stripes as the garment too
+            shares = colors.vote(colors.classify_pixels(torso), len(colors.COLORS))
+            index = tuple(int(i) for i in np.argsort(shares)[::-1][:2])
+        upper_arms = regions.colour_width(body, regions.UPPER_ARMS_ROWS, index)
+        forearms = regions.colour_width(body, regions.FOREARMS_ROWS, index)
         sleeve_ratio = forearms / max(upper_arms, 1e-3)
         if lower_lab is not None:
             bottom = regions.garment_bottom(body, upper_lab, lower_lab)
@@ -160,8 +165,7 @@ def decide(features: BodyFeatures, skin_tone: str | None) -> PersonAttributes:
             f.hair_back > LONG_HAIR_BACK and f.upper_color is not None and not f.face_visible
         )
         hair_length = "long" if long_hair else "short"
-    short = f.forearm_skin > FOREARM_SKIN or f.sleeve_ratio < SHORT_SLEEVE_RATIO
-    sleeves = "short" if short else "long"
+    sleeves = "short" if f.sleeve_ratio < SHORT_SLEEVE_RATIO else "long"
     lower_type = None
     if f.lower_color is not None:
         if f.shin_bare > SHIN_BARE:

@@ -43,7 +43,8 @@ SAME_DELTA_E: Final[float] = 16.0  # two colours this close are "the same garmen
 BACKGROUND_BGR: Final[np.ndarray] = np.array([0.93, 1.0, 1.05])
 MAX_WB_GAIN: Final[float] = 1.3
 FACE_SHARE: Final[float] = 0.25  # skin share of the head above which a face is visible
-FACE_DELTA_E: Final[float] = 18.0  # skin = within this of the face colour, when a face is seen
+FACE_DELTA_E: Final[float] = 18.0
+SAME_FACE: Final[float] = 12.0  # face band this close to the crown colour: the back of the head  # skin = within this of the face colour, when a face is seen
 
 
 @dataclass(frozen=True, slots=True)
@@ -66,12 +67,12 @@ TORSO_CORE = Band(0.22, 0.45, 0.38, 0.62)
 UPPER_ARMS = Band(0.2, 0.3)
 FOREARMS = Band(0.36, 0.5)
 WAIST = Band(0.4, 0.64, 0.4, 0.6)
-UPPER_ARMS_ROWS = Band(0.22, 0.3)
-FOREARMS_ROWS = Band(0.38, 0.48)
+UPPER_ARMS_ROWS = Band(0.24, 0.3)
+FOREARMS_ROWS = Band(0.36, 0.44)
 PELVIS = Band(0.52, 0.62, 0.25, 0.75)
 THIGHS = Band(0.63, 0.69)
 SHINS = Band(0.75, 0.9)
-FEET = Band(0.955, 1.0)
+FEET = Band(0.92, 0.97)
 
 
 @dataclass(frozen=True, slots=True)
@@ -158,23 +159,47 @@ def prepare(crop: np.ndarray) -> BodyCrop:
     bottom = max(bottom, WORK_HEIGHT - int(MAX_MARGIN * WORK_HEIGHT))
     skin = generic_skin & foreground
     body = BodyCrop(lab=lab, foreground=foreground, skin=skin, top=top, bottom=bottom)
-    face = body.pixels(FACE, skin=True)
-    if face.shape[0] >= FACE_SHARE * max(1, body.pixels(FACE, skin=None).shape[0]):
-        # This person's skin tightens the generic test. Dark and brown hair passes the generic
-        # test too, and is darker than the face: the brighter half of the candidates is face.
-        reference = np.median(face[face[:, 0] >= np.median(face[:, 0])], axis=0)
-        skin &= np.linalg.norm(lab - reference, axis=2) < FACE_DELTA_E
-        return BodyCrop(lab=lab, foreground=foreground, skin=skin, top=top, bottom=bottom,
-                        face=reference)
-    return body
+    reference = _face_colour(body)
+    if reference is None:
+        return body
+    # A visible face gives this person's skin under this camera's colour cast: it replaces the
+    # generic test, which misses pale skin under a cool or green cast.
+    skin = foreground & (np.linalg.norm(lab - reference, axis=2) < FACE_DELTA_E)
+    return BodyCrop(lab=lab, foreground=foreground, skin=skin, top=top, bottom=bottom,
+                    face=reference)
 
 
-def colour_width(body: BodyCrop, band: Band, reference: np.ndarray,
-                 delta_e: float = SAME_DELTA_E) -> float:
-    """Mean number of pixels per row of a band within ``delta_e`` of a ``(3,)`` Lab colour."""
+def _face_colour(body: BodyCrop) -> np.ndarray | None:
+    """Median Lab of the face band when it shows a face, not the back of the head.
+
+    A back view shows hair in the face band: the same colour as the crown. A face differs from
+    the crown and is warm-ish (a relaxed skin test: any hue from red to yellow-green).
+    """
+    face = body.pixels(FACE, skin=None)
+    crown = body.pixels(CROWN, skin=None)
+    if face.shape[0] < 8:
+        return None
+    reference = np.median(face, axis=0)
+    if crown.shape[0] >= 4 and np.linalg.norm(reference - np.median(crown, axis=0)) < SAME_FACE:
+        return None
+    hue = float(np.degrees(np.arctan2(reference[2], reference[1])))
+    ratio = float(np.hypot(reference[1], reference[2]) / (reference[0] + 10.0))
+    if not (0.0 < hue < 115.0 and 0.03 < ratio < 0.8 and reference[0] > 25.0):
+        return None
+    return reference
+
+
+def colour_width(body: BodyCrop, band: Band, color_indices: tuple[int, ...]) -> float:
+    """Mean number of pixels per row of a band named one of ``COLORS[color_indices]``.
+
+    Naming (rather than a distance to one shade) keeps the shaded edges of a sleeve counted.
+    """
     rows, cols = body._slices(band)
-    near = np.linalg.norm(body.lab[rows, cols] - reference, axis=2) < delta_e
-    return float(near.sum(axis=1).mean()) if near.size else 0.0
+    lab = body.lab[rows, cols]
+    if lab.size == 0:
+        return 0.0
+    names = colors.classify_pixels(lab.reshape(-1, 3)).reshape(lab.shape[:2])
+    return float(np.isin(names, color_indices).sum(axis=1).mean())
 
 
 def garment_bottom(body: BodyCrop, upper: np.ndarray, lower: np.ndarray) -> float | None:

@@ -1,0 +1,74 @@
+"""Describer accuracy on rendered HIL crops, held against regression floors.
+
+The floors sit a few points under what was measured (see the report in the module docstring of
+``hil.evaluation.describer``'s caller): they catch regressions, not prove the goal.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from hil.evaluation.describer import (
+    DescriberAccuracy,
+    evaluate,
+    rendered_samples,
+    simulated_samples,
+)
+from robot_runtime.attributes import PersonAttributes
+from robot_runtime.perception.describers import AttributeDescriber
+
+#: Measured on fifty-people, seed 0, 24 instants x 4 robots (~200 crops): floors below that.
+FLOORS = {"upper_color": 0.75, "lower_color": 0.75, "upper_type": 0.3, "lower_type": 0.55}
+
+
+@pytest.fixture(scope="module")
+def samples() -> list[tuple[np.ndarray, PersonAttributes]]:
+    return list(simulated_samples("fifty-people", frames=24, seed=0, stride=10))
+
+
+def test_accuracy_floors_on_rendered_crops(samples: list) -> None:
+    assert len(samples) >= 100
+    assert all(crop.shape[0] >= 80 for crop, _ in samples)
+    result = evaluate(AttributeDescriber(), samples)
+    for key, floor in FLOORS.items():
+        assert result.accuracy(key) >= floor, result.table()
+
+
+def test_accuracy_bookkeeping() -> None:
+    result = DescriberAccuracy(keys=("upper_color", "lower_type"))
+    truth = PersonAttributes(upper_color="red", lower_type="jeans")
+    result.add(truth, PersonAttributes(upper_color="red"))
+    result.add(truth, PersonAttributes(upper_color="pink", lower_type="jeans"))
+    result.add(PersonAttributes(), PersonAttributes(upper_color="red"))  # unknown truth: unscored
+    assert result.accuracy("upper_color") == 0.5 and result.totals["upper_color"] == 2
+    assert result.accuracy("lower_type") == 0.5
+    assert result.confusions["upper_color"][("red", "pink")] == 1
+    assert result.confusions["lower_type"][("jeans", "None")] == 1
+    assert "upper_color" in result.table()
+
+
+def test_rendered_directory_samples(tmp_path: Path, samples: list) -> None:
+    """The on-disk format of `tdsp hil render` (frames, gt.jsonl, people.json) reads back."""
+    people, records = [], []
+    frame = np.full((480, 640, 3), 180, np.uint8)
+    crop, truth = samples[0]
+    h, w = crop.shape[:2]
+    frame[100 : 100 + h, 200 : 200 + w] = crop
+    cv2.imwrite(str(tmp_path / "frame_00000.jpg"), frame)
+    people.append({"id": 7, "attributes": truth.to_dict(), "description": "x"})
+    records.append({"frame": 0, "t": 0.0, "robot": 0, "pose": [0, 0, 0], "people": [
+        {"id": 7, "box": [200, 100, 200 + w, 100 + h], "visible_box": [200, 100, 200 + w, 100 + h],
+         "visible_fraction": 1.0, "distance_m": 3.0},
+        {"id": 7, "box": [0, 0, 10, 30], "visible_box": [0, 0, 10, 30], "visible_fraction": 1.0,
+         "distance_m": 9.0},  # too small: skipped
+    ]})
+    (tmp_path / "people.json").write_text(json.dumps(people))
+    (tmp_path / "gt.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    found = list(rendered_samples(tmp_path, margin=0.0))
+    assert len(found) == 1
+    assert found[0][1] == truth and found[0][0].shape[:2] == (h, w)
