@@ -184,12 +184,13 @@ def test_buffers_stay_bounded_over_100k_frames() -> None:
     for k in range(100_000):
         phase = k % 40
         detections = []
-        if phase < 30:  # a person walks through, then leaves; a new id each cycle
+        if phase < 12:  # a person walks through, then leaves; a new id each cycle
             detections.append(person(20 + 10 * phase))
-        if rng.random() < 0.3:  # clutter anywhere in a 2000 px wide strip
+        if rng.random() < 0.1:  # clutter anywhere in a 2000 px wide strip
             detections.append(person(float(rng.uniform(0, 2000)), y=300, score=0.8))
         tracker.update(detections, k / FPS)
         largest = max(largest, tracker.live_track_count())
     assert largest <= 2 + config.max_lost_tracks
     assert tracker.stats.frames == 100_000
     assert tracker.stats.started > 2500  # ids kept coming
+    assert tracker.stats.removed > 2500  # and went

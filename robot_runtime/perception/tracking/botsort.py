@@ -147,6 +147,9 @@ class Tracker:
         else:
             features = None
         self._advance(t, warp)
+        if not self._active and not self._lost and len(boxes) == 0:
+            self.stats.frames += 1  # nothing to track and nothing seen
+            return []
         matches, new = self._associate(boxes, scores, features)
         self._apply(matches, boxes, scores, features)
         self._start(new, boxes, scores, features)

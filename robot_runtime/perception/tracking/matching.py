@@ -28,9 +28,9 @@ def iou_matrix(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
     b = np.asarray(boxes_b, dtype=np.float64).reshape(-1, 4)
     width = np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0])
     height = np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1])
-    inter = np.clip(width, 0, None) * np.clip(height, 0, None)
-    area_a = np.clip(a[:, 2] - a[:, 0], 0, None) * np.clip(a[:, 3] - a[:, 1], 0, None)
-    area_b = np.clip(b[:, 2] - b[:, 0], 0, None) * np.clip(b[:, 3] - b[:, 1], 0, None)
+    inter = np.maximum(width, 0.0) * np.maximum(height, 0.0)
+    area_a = np.maximum(a[:, 2] - a[:, 0], 0.0) * np.maximum(a[:, 3] - a[:, 1], 0.0)
+    area_b = np.maximum(b[:, 2] - b[:, 0], 0.0) * np.maximum(b[:, 3] - b[:, 1], 0.0)
     union = area_a[:, None] + area_b[None, :] - inter
     return np.divide(inter, union, out=np.zeros_like(inter), where=union > 0)
 
@@ -118,13 +118,13 @@ def linear_assignment(
 def _components(admissible: np.ndarray) -> list[tuple[list[int], list[int]]]:
     """Connected components (rows, columns) of the bipartite graph of admissible pairs."""
     rows, columns = admissible.shape
-    pair_rows, pair_columns = np.nonzero(admissible)
-    if len(pair_rows) == 0:
+    nonzero_rows, nonzero_columns = np.nonzero(admissible)
+    pair_rows, pair_columns = nonzero_rows.tolist(), nonzero_columns.tolist()
+    if not pair_rows:
         return []
-    if len(np.unique(pair_rows)) == len(pair_rows) and len(np.unique(pair_columns)) == len(
-        pair_columns
-    ):  # the usual case: every track overlaps one detection and vice versa
-        return [([r], [c]) for r, c in zip(pair_rows.tolist(), pair_columns.tolist(), strict=True)]
+    if len(set(pair_rows)) == len(pair_rows) and len(set(pair_columns)) == len(pair_columns):
+        # The usual case: every track overlaps one detection and vice versa.
+        return [([r], [c]) for r, c in zip(pair_rows, pair_columns, strict=True)]
     parent = list(range(rows + columns))  # union-find over rows, then columns
 
     def root(node: int) -> int:
@@ -133,14 +133,14 @@ def _components(admissible: np.ndarray) -> list[tuple[list[int], list[int]]]:
             node = parent[node]
         return node
 
-    for r, c in zip(pair_rows.tolist(), pair_columns.tolist(), strict=True):
+    for r, c in zip(pair_rows, pair_columns, strict=True):
         a, b = root(r), root(rows + c)
         if a != b:
             parent[a] = b
     groups: dict[int, tuple[list[int], list[int]]] = {}
-    for r in sorted(set(pair_rows.tolist())):
+    for r in sorted(set(pair_rows)):
         groups.setdefault(root(r), ([], []))[0].append(r)
-    for c in sorted(set(pair_columns.tolist())):
+    for c in sorted(set(pair_columns)):
         groups.setdefault(root(rows + c), ([], []))[1].append(c)
     return list(groups.values())
 
