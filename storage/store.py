@@ -15,7 +15,9 @@ power cut may lose the last transactions but never corrupts the file.
 
 from __future__ import annotations
 
+import fcntl
 import logging
+import os
 import sqlite3
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -69,6 +71,27 @@ def _check_file(path: Path) -> None:
         raise StoreError(f"{path}: not an SQLite database (corrupt or foreign file)")
 
 
+def _lock_writer(path: Path) -> int:
+    """Take the exclusive writer lock (``<store>.lock``, ``flock``); returns its descriptor.
+
+    The lock dies with the process, so a crashed writer never leaves a stale lock.
+    """
+    lock_path = path.with_name(path.name + ".lock")
+    try:
+        fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as error:
+        raise StoreError(f"{lock_path}: cannot create the writer lock: {error}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise StoreError(
+            f"{path}: already open by another writer (one writer per store; "
+            "readers use Store.open_readonly)"
+        ) from None
+    return fd
+
+
 class Store(StoreReader):
     """The single writer of a robot's store; also offers every :class:`StoreReader` method."""
 
@@ -84,6 +107,8 @@ class Store(StoreReader):
         self._evicted: deque[str] = deque(maxlen=config.max_clusters)
         self._wal_limit = wal_limit_bytes(config.max_db_bytes)
         self._checkpointer = Checkpointer(path, self._wal_limit // 2)
+        self._lock_fd: int | None = None
+        self._closed = False
 
     # ---- lifecycle -----------------------------------------------------------------------
 
@@ -103,23 +128,33 @@ class Store(StoreReader):
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as error:
             raise StoreError(f"{path}: cannot create its directory: {error}") from None
+        lock_fd = _lock_writer(path)
         try:
             conn = sqlite3.connect(str(path), isolation_level=None, check_same_thread=False)
         except sqlite3.Error as error:
+            os.close(lock_fd)
             raise StoreError(f"{path}: cannot open: {error}") from None
         store = cls(conn, path, config, robot_id)
+        store._lock_fd = lock_fd
         try:
             store._configure()
             migrate(conn)
             store._claim(robot_id)
             store._checkpointer.start()
         except sqlite3.Error as error:
-            conn.close()
+            store._release()
             raise StoreError(f"{path}: cannot open store: {error}") from None
         except StoreError:
-            conn.close()
+            store._release()
             raise
         return store
+
+    def _release(self) -> None:
+        """Close the connection and drop the writer lock."""
+        super().close()
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)  # releases the flock
+            self._lock_fd = None
 
     def _configure(self) -> None:
         conn = self._conn
@@ -156,6 +191,9 @@ class Store(StoreReader):
 
     def close(self) -> None:
         """Persist the sequence counter, checkpoint the WAL and close (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
         self._checkpointer.stop()
         with self._lock:
             try:
@@ -166,7 +204,7 @@ class Store(StoreReader):
                 self._conn.execute("PRAGMA wal_checkpoint(TRUNCATE)")
             except sqlite3.Error as error:
                 logger.warning("closing %s: %s", self._path, error)
-        super().close()
+        self._release()
 
     def __enter__(self) -> Store:
         return self

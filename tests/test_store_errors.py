@@ -158,3 +158,15 @@ def test_directory_or_unreachable_path(tmp_path: Path) -> None:
     blocker.write_text("x")
     with pytest.raises(StoreError, match="cannot"):
         Store.open(blocker / "sub" / "s.sqlite", StoreConfig(), "r1")
+
+
+def test_one_writer_per_store(tmp_path: Path) -> None:
+    path = tmp_path / "s.sqlite"
+    first = Store.open(path, StoreConfig(), "r1")
+    with pytest.raises(StoreError, match="already open by another writer"):
+        Store.open(path, StoreConfig(), "r1")
+    reader = StoreReader.open_readonly(path)  # readers are always welcome
+    reader.close()
+    first.close()
+    first.close()  # idempotent
+    Store.open(path, StoreConfig(), "r1").close()  # the lock went with the first writer
