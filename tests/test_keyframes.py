@@ -72,6 +72,17 @@ def test_only_confirmed_tracks_are_candidates_but_all_occlude() -> None:
     assert len(selector) == 0 and selector.stats.occluded == 1 and selector.stats.offered == 1
 
 
+def test_untracked_detections_occlude_but_the_track_itself_does_not() -> None:
+    selector = KeyframeSelector(KeyframesConfig())
+    itself = (101.0, 102.0, 161.0, 298.0)  # the detection the track was updated with
+    selector.offer(textured_frame(), [track(1, PERSON)], occluders=[itself])
+    assert len(selector) == 1
+    selector = KeyframeSelector(KeyframesConfig())
+    passer_by = (120.0, 90.0, 190.0, 310.0)  # a person the tracker has not confirmed yet
+    selector.offer(textured_frame(), [track(1, PERSON)], occluders=[itself, passer_by])
+    assert len(selector) == 0 and selector.stats.occluded == 1
+
+
 def test_a_track_is_described_once_per_interval() -> None:
     selector = KeyframeSelector(KeyframesConfig(interval_s=2.0))
     taken = []

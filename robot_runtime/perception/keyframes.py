@@ -78,6 +78,22 @@ def overlap_fractions(boxes: np.ndarray) -> np.ndarray:
     return np.clip(inter.max(axis=1) / area, 0.0, 1.0)
 
 
+def _covered_by(boxes: np.ndarray, others: np.ndarray, same_iou: float = 0.7) -> np.ndarray:
+    """``(N,)`` largest fraction of each box covered by one of ``others`` (``(M, 4)``), skipping
+    the ones that are the box itself (IoU >= ``same_iou``)."""
+    others = others.reshape(-1, 4)
+    width = np.minimum(boxes[:, None, 2], others[None, :, 2]) - np.maximum(boxes[:, None, 0],
+                                                                           others[None, :, 0])
+    height = np.minimum(boxes[:, None, 3], others[None, :, 3]) - np.maximum(boxes[:, None, 1],
+                                                                            others[None, :, 1])
+    inter = np.maximum(width, 0.0) * np.maximum(height, 0.0)
+    area = np.maximum((boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1]), 1e-9)
+    other_area = (others[:, 2] - others[:, 0]) * (others[:, 3] - others[:, 1])
+    iou = inter / np.maximum(area[:, None] + other_area[None, :] - inter, 1e-9)
+    covered = np.where(iou >= same_iou, 0.0, inter / area[:, None])
+    return np.clip(covered.max(axis=1), 0.0, 1.0)
+
+
 def sharpness(crop: np.ndarray) -> float:
     """Variance of the Laplacian of the grey crop scaled to 64 px tall (higher is sharper)."""
     grey = cv2.cvtColor(crop, cv2.COLOR_BGR2GRAY) if crop.ndim == 3 else crop
@@ -121,18 +137,26 @@ class KeyframeSelector:
         """Crops waiting in the queue."""
         return len(self._queue)
 
-    def offer(self, frame: Frame, tracks: Sequence[TrackedBox]) -> None:
+    def offer(
+        self, frame: Frame, tracks: Sequence[TrackedBox], occluders: Sequence[Box] = ()
+    ) -> None:
         """Consider this frame's confirmed tracks for description.
 
         Args:
             frame: the camera frame the track boxes refer to.
             tracks: the tracker's output for that frame; every box counts as a possible occluder,
                 only ``"confirmed"`` ones are candidates.
+            occluders: more people boxes of the frame that may cover a track (e.g. all the
+                detections, tracked or not); a box overlapping a track with IoU >= 0.7 is taken
+                to be that track itself and ignored for it.
         """
         if not tracks:
             return
         height, width = frame.image.shape[:2]
-        overlaps = overlap_fractions(np.array([track.box for track in tracks]))
+        boxes = np.array([track.box for track in tracks], dtype=np.float64)
+        overlaps = overlap_fractions(boxes)
+        if len(occluders):
+            overlaps = np.maximum(overlaps, _covered_by(boxes, np.asarray(occluders, np.float64)))
         margin = self.config.edge_margin_px
         for track, overlap in zip(tracks, overlaps, strict=True):
             if track.state != "confirmed":
