@@ -10,6 +10,7 @@ import pytest
 from robot_runtime.config.tracker import TrackerConfig
 from robot_runtime.errors import InputError
 from robot_runtime.perception.tracking import Tracker, color_embeddings
+from robot_runtime.perception.tracking.botsort import MAX_DETECTIONS_PER_FRAME
 from robot_runtime.types import Detection
 
 FPS = 10.0
@@ -171,8 +172,19 @@ def test_bad_time_warp_and_fps_are_clear_errors() -> None:
         tracker.update([person(10)], 0.5)
     with pytest.raises(InputError, match=r"\(2, 3\) affine"):
         tracker.update([person(10)], 1.1, warp=np.eye(3))
+    with pytest.raises(InputError, match="finite"):
+        tracker.update([person(10)], float("nan"))
     with pytest.raises(InputError, match="fps"):
         Tracker(TrackerConfig(), 0.0)
+
+
+def test_a_flood_of_detections_is_capped() -> None:
+    tracker = Tracker(TrackerConfig(), FPS)
+    flood = [person(float(x), y=float(y)) for x in range(0, 4000, 50) for y in range(0, 1500, 100)]
+    assert len(flood) > MAX_DETECTIONS_PER_FRAME
+    tracker.update(flood, 0.0)
+    assert tracker.live_track_count() == MAX_DETECTIONS_PER_FRAME
+    assert tracker.stats.dropped_detections == len(flood) - MAX_DETECTIONS_PER_FRAME
 
 
 def test_buffers_stay_bounded_over_100k_frames() -> None:

@@ -48,6 +48,8 @@ LOW_MATCH = 0.5
 TENTATIVE_MATCH = 0.7
 #: A lost and a confirmed track overlapping more than this are duplicates (``1 - IoU < 0.15``).
 DUPLICATE_IOU = 0.85
+#: Detections considered per frame (the best-scored ones): bounds the live tracks too.
+MAX_DETECTIONS_PER_FRAME = 1000
 
 TENTATIVE, CONFIRMED, LOST = "tentative", "confirmed", "lost"
 
@@ -81,7 +83,7 @@ class TrackerStats:
     confirmed: int = 0
     removed: int = 0
     lost_evicted: int = 0  # lost tracks dropped by the ``max_lost_tracks`` cap
-    dropped_detections: int = 0  # non-finite or zero-area boxes ignored
+    dropped_detections: int = 0  # non-finite or zero-area boxes, and beyond the per-frame cap
 
 
 class Tracker:
@@ -108,7 +110,7 @@ class Tracker:
         self._frame = 0
         self._t: float | None = None
         # Bounded: live tracks are matched to distinct detections of the latest frame (at most
-        # the detector's max_detections); lost tracks are capped at config.max_lost_tracks.
+        # MAX_DETECTIONS_PER_FRAME); lost tracks are capped at config.max_lost_tracks.
         self._active: list[_Track] = []  # tentative and confirmed
         self._lost: list[_Track] = []
 
@@ -188,10 +190,16 @@ class Tracker:
         self.stats.dropped_detections += int((~usable).sum())
         usable &= scores > self.config.track_low
         keep = np.flatnonzero(usable)
+        if len(keep) > MAX_DETECTIONS_PER_FRAME:
+            self.stats.dropped_detections += len(keep) - MAX_DETECTIONS_PER_FRAME
+            best = np.argsort(-scores[keep], kind="stable")[:MAX_DETECTIONS_PER_FRAME]
+            keep = np.sort(keep[best])
         return boxes[keep], scores[keep], keep
 
     def _advance(self, t: float, warp: np.ndarray | None) -> None:
         """Move the frame counter by the elapsed frames and predict every track that far."""
+        if not math.isfinite(t):
+            raise InputError(f"tracker time must be a finite number of seconds, got {t!r}")
         if self._t is not None and t < self._t:
             raise InputError(f"tracker time went back: from {self._t} s to {t} s")
         steps = 1
