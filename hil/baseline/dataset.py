@@ -1,0 +1,154 @@
+"""Person crops rendered by the HIL, for training and evaluating the visual re-id baseline.
+
+Data recipe (see ``docs/baseline.md``): a world of the ``fifty-people`` scenario with 8 robots
+is built for each seed, the robots drive their ballistic walk, and every ``period_s`` of
+simulated time each robot's frame is rendered. A person becomes a crop when at least
+``min_visible`` of their silhouette is visible and the visible box is at least ``min_height`` px
+tall; the crop is the visible box, resized to :data:`CROP_HEIGHT` x :data:`CROP_WIDTH`.
+
+Identities are ``(seed, person id)``: every seed draws a new random cast. The three query
+people (ids 0-2) appear in every cast, including the evaluation worlds, so training sets leave
+them out (``exclude_query_people=True``). Evaluation uses world seeds 0-4 (the scenarios'
+defaults and ``--seed 0/1/2``); training uses seeds >= 1000, held-out test seeds >= 2000.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from hil.render.renderer import Renderer
+from hil.render.tour import drive
+from hil.world.scenario import Scenario, load_scenario, with_overrides
+from hil.world.simulation import World
+from robot_runtime.errors import InputError
+
+logger = logging.getLogger(__name__)
+
+CROP_HEIGHT, CROP_WIDTH = 128, 64
+QUERY_PEOPLE = (0, 1, 2)
+#: World seeds used by evaluation runs: never train on these.
+EVALUATION_SEEDS = frozenset(range(0, 5))
+TRAIN_SEEDS = tuple(range(1000, 1012))
+TEST_SEEDS = tuple(range(2000, 2004))
+
+
+@dataclass(frozen=True, slots=True)
+class CropSet:
+    """Crops and their labels. ``images``: ``(N, CROP_HEIGHT, CROP_WIDTH, 3)`` uint8 BGR."""
+
+    images: np.ndarray
+    seeds: np.ndarray  # (N,) int64 world seed
+    person_ids: np.ndarray  # (N,) int64 person id within the world
+    robots: np.ndarray  # (N,) int64 robot whose camera saw it
+    times: np.ndarray  # (N,) float64 simulated time [s]
+
+    @property
+    def identities(self) -> np.ndarray:
+        """``(N,)`` int64 identity labels, unique across seeds (``seed * 10000 + id``)."""
+        return self.seeds * 10_000 + self.person_ids
+
+    def __len__(self) -> int:
+        return int(self.images.shape[0])
+
+    def save(self, path: str | Path) -> None:
+        """Write the set as an ``.npz`` file (uncompressed: fast to reload)."""
+        np.savez(path, images=self.images, seeds=self.seeds, person_ids=self.person_ids,
+                 robots=self.robots, times=self.times)
+
+    @classmethod
+    def load(cls, path: str | Path) -> CropSet:
+        """Read a set written by :meth:`save`."""
+        with np.load(path) as data:
+            return cls(data["images"], data["seeds"], data["person_ids"], data["robots"],
+                       data["times"])
+
+    @classmethod
+    def concatenate(cls, parts: Iterable[CropSet]) -> CropSet:
+        """One set holding all crops of ``parts``, in order."""
+        parts = list(parts)
+        if not parts:
+            return empty_set()
+        return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in
+                     ("images", "seeds", "person_ids", "robots", "times")))
+
+
+def empty_set() -> CropSet:
+    """A set with no crops."""
+    return CropSet(np.zeros((0, CROP_HEIGHT, CROP_WIDTH, 3), np.uint8), np.zeros(0, np.int64),
+                   np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.float64))
+
+
+def crop_box(image: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray:
+    """The pixels of ``box`` (``x2``/``y2`` exclusive) resized to the crop size (linear)."""
+    x1, y1, x2, y2 = box
+    patch = image[y1:y2, x1:x2]
+    return cv2.resize(patch, (CROP_WIDTH, CROP_HEIGHT), interpolation=cv2.INTER_LINEAR)
+
+
+def world_crops(scenario: Scenario, seed: int, snapshots: int, period_s: float,
+                min_visible: float = 0.7, min_height: int = 60,
+                exclude_query_people: bool = True) -> Iterator[tuple[np.ndarray, int, int, float]]:
+    """Crops ``(image, person id, robot, t)`` from one world, every robot every ``period_s``.
+
+    Args:
+        scenario: the world's scenario (its cast size and robots are used as they are).
+        seed: world seed; evaluation seeds are allowed here (for evaluation-like crops).
+        snapshots: how many snapshots to render (each for every robot).
+        period_s: simulated time between snapshots [s].
+        min_visible: smallest visible fraction of the silhouette kept (0-1).
+        min_height: smallest visible-box height kept [px].
+        exclude_query_people: drop ids 0-2 (always do so for training data).
+    """
+    world = World(scenario, seed)
+    renderer = Renderer(scenario.camera, world.venue, world.obstacles, world.seed)
+    for snapshot in drive(world, world.seed, snapshots, period_s):
+        for robot in world.robot_ids:
+            frame = renderer.render(snapshot, robot)
+            for person in frame.people:
+                x1, y1, x2, y2 = person.visible_box
+                if person.visible_fraction < min_visible or y2 - y1 < min_height:
+                    continue
+                if exclude_query_people and person.id in QUERY_PEOPLE:
+                    continue
+                yield crop_box(frame.image, person.visible_box), person.id, robot, frame.t
+
+
+def build_crop_set(seeds: Iterable[int], scenario_name: str = "fifty-people", robots: int = 8,
+                   snapshots: int = 15, period_s: float = 2.0, training: bool = True) -> CropSet:
+    """Render crops from one world per seed (see the module docstring for the recipe).
+
+    Args:
+        seeds: world seeds.
+        scenario_name: shipped scenario whose cast size, venue and camera are used.
+        robots: robots in each world (more robots: more viewpoints of the same person).
+        snapshots: snapshots per world; ``period_s`` [s] apart in simulated time.
+        training: refuse evaluation seeds and leave out the query people.
+
+    Raises:
+        InputError: ``training`` and a seed that evaluation uses.
+    """
+    seeds = list(seeds)
+    if training:
+        reused = sorted(set(seeds) & EVALUATION_SEEDS)
+        if reused:
+            raise InputError(f"training seeds must not include evaluation seeds, got {reused}")
+    scenario = with_overrides(load_scenario(scenario_name), robots=robots)
+    parts = []
+    for seed in seeds:
+        rows = list(world_crops(scenario, seed, snapshots, period_s,
+                                exclude_query_people=training))
+        if not rows:
+            continue
+        images, ids, robot_ids, times = zip(*rows, strict=True)
+        count = len(rows)
+        parts.append(CropSet(np.stack(images), np.full(count, seed, np.int64),
+                             np.asarray(ids, np.int64), np.asarray(robot_ids, np.int64),
+                             np.asarray(times, np.float64)))
+        logger.info("seed %s: %s crops of %s people", seed, count, len(set(ids)))
+    return CropSet.concatenate(parts)
