@@ -103,3 +103,11 @@ def test_match_detections_is_one_to_one() -> None:
     assert yolo.match_detections(a, a) == 2
     assert yolo.match_detections(a, []) == 0
     assert yolo.match_detections(a, b, iou_threshold=0.95) == 0
+
+
+def test_whole_frame_boxes_are_dropped() -> None:
+    geometry = yolo.letterbox_geometry(480, 640, 640)
+    output = make_output([(320, 320, 640, 480, [0.0, 0.5]), (100, 300, 60, 200, [0.6, 0.0])])
+    kept = yolo.postprocess(output, geometry, (0, 1), 0.25, 0.6, 100, max_box_fraction=0.8)
+    assert [d.class_id for d in kept] == [0]
+    assert len(yolo.postprocess(output, geometry, (0, 1), 0.25, 0.6, 100)) == 2

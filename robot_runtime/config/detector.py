@@ -26,3 +26,8 @@ class DetectorConfig(Section):
         (0, 1), min_length=1, description="Class ids that are people (Normal=0, Fall=1)"
     )
     max_detections: int = Field(100, ge=1, le=1000, description="Detections kept per frame")
+    max_box_fraction: float = Field(
+        0.8, gt=0.0, le=1.0,
+        description="Boxes covering more of the frame area than this are dropped [fraction]: "
+        "the packaged model emits a whole-frame 'Fall' box on unscaled 640x480 frames",
+    )

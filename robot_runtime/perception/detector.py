@@ -105,6 +105,7 @@ class OnnxDetector:
         nms_iou: float = 0.6,
         person_class_ids: Sequence[int] = (0, 1),
         max_detections: int = 100,
+        max_box_fraction: float = 0.8,
     ) -> None:
         """Load and warm up the model (one inference on a grey frame).
 
@@ -116,6 +117,7 @@ class OnnxDetector:
             nms_iou: IoU above which NMS suppresses the weaker box.
             person_class_ids: class ids that count as people.
             max_detections: detections kept per image.
+            max_box_fraction: boxes covering more of the image area than this are dropped.
 
         Raises:
             ModelError: the file cannot be loaded or its output is not ``(1, 4+nc, N)`` with
@@ -127,6 +129,7 @@ class OnnxDetector:
         self.nms_iou = nms_iou
         self.person_class_ids = tuple(person_class_ids)
         self.max_detections = max_detections
+        self.max_box_fraction = max_box_fraction
         self._session = make_session(load_detection_model(self.model_path, input_size), threads)
         model_input = self._session.get_inputs()[0]
         self._input_name = model_input.name
@@ -147,6 +150,7 @@ class OnnxDetector:
             nms_iou=config.nms_iou,
             person_class_ids=config.person_class_ids,
             max_detections=config.max_detections,
+            max_box_fraction=config.max_box_fraction,
         )
 
     def _warm_up(self) -> None:
@@ -193,4 +197,4 @@ class OnnxDetector:
         """
         output, geometry = self.raw_output(image)
         return yolo.postprocess(output, geometry, self.person_class_ids, self.score_threshold,
-                                self.nms_iou, self.max_detections)
+                                self.nms_iou, self.max_detections, self.max_box_fraction)

@@ -211,7 +211,8 @@ def _detections_at(detector: OnnxDetector, frame: np.ndarray, margin: float
     results = []
     for threshold in (detector.score_threshold, max(detector.score_threshold - margin, 0.0)):
         results.append(yolo.postprocess(output, geometry, detector.person_class_ids, threshold,
-                                        detector.nms_iou, detector.max_detections))
+                                        detector.nms_iou, detector.max_detections,
+                                        detector.max_box_fraction))
     return results[0], results[1]
 
 

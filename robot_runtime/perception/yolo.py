@@ -173,19 +173,23 @@ def postprocess(
     score_threshold: float,
     iou_threshold: float,
     max_detections: int,
+    max_box_fraction: float = 1.0,
 ) -> list[Detection]:
     """Raw model output to person detections in image pixels (decode, NMS, inverse letterbox).
 
-    Boxes that end up with zero width or height after clipping to the image are dropped.
+    Boxes that end up with zero width or height after clipping to the image are dropped, and so
+    are boxes covering more than ``max_box_fraction`` of the image area.
     """
     boxes, scores, classes = decode(output, class_ids, score_threshold)
     if boxes.shape[0] == 0:
         return []
     kept = nms(boxes, scores, iou_threshold, max_detections)
     image_boxes = geometry.to_image(boxes[kept])
+    max_area = max_box_fraction * geometry.width * geometry.height
     detections = []
     for box, score, class_id in zip(image_boxes, scores[kept], classes[kept], strict=True):
-        if box[2] - box[0] <= 0 or box[3] - box[1] <= 0:
+        width, height = box[2] - box[0], box[3] - box[1]
+        if width <= 0 or height <= 0 or width * height > max_area:
             continue
         x1, y1, x2, y2 = (float(v) for v in box)
         detections.append(
