@@ -152,7 +152,8 @@ def simulated_samples(scenario: str = "fifty-people", frames: int = 60, seed: in
         snapshot = world.snapshot()
         for robot in snapshot.robots:
             frame = renderer.render(snapshot, robot.id)
-            image = cv2.imdecode(np.frombuffer(frame.jpeg(), np.uint8), cv2.IMREAD_COLOR)
+            decoded = cv2.imdecode(np.frombuffer(frame.jpeg(), np.uint8), cv2.IMREAD_COLOR)
+            image = frame.image if decoded is None else decoded
             for person in frame.people:
                 x1, y1, x2, y2 = person.visible_box
                 if person.visible_fraction < min_visible or y2 - y1 < min_height_px:

@@ -13,12 +13,14 @@ from tests.support.person_crops import draw_person
 
 
 def _per_call_ms(function, items: list, repeat: int = 3) -> float:  # type: ignore[no-untyped-def]
+    """Best of ``repeat`` runs, process CPU time per call [ms]: on a shared machine wall time
+    mostly measures the neighbours."""
     best = float("inf")
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = time.process_time()
         for item in items:
             function(item)
-        best = min(best, (time.perf_counter() - start) / len(items))
+        best = min(best, (time.process_time() - start) / len(items))
     return best * 1000.0
 
 
@@ -29,19 +31,36 @@ def run() -> list[tuple[str, float, str, str]]:
     from hil.world.appearance import draw_cast
 
     cast = draw_cast(60, np.random.default_rng(0))
+    from hil.evaluation.describer import simulated_samples
+
     small = [draw_person(p, height=100, seed=i) for i, p in enumerate(cast)]
     large = [draw_person(p, height=300, seed=i) for i, p in enumerate(cast)]
+    rendered = [crop for crop, _ in simulated_samples("fifty-people", frames=10, seed=1)]
     describer = AttributeDescriber()
     varied = AttributeDescriber(phrasing="varied", seed=1)
     sentences = [varied_sentence(describer.analyse(c)[0], 1, i) for i, c in enumerate(small)]
     rows = [
-        ("attributes describe, 100 px crop", _per_call_ms(describer.describe, small), "ms/crop",
+        ("attributes describe, 100 px crop", _per_call_ms(describer.describe, small), "ms CPU/crop",
          "<= 5"),
-        ("attributes describe, 300 px crop", _per_call_ms(describer.describe, large), "ms/crop",
+        ("attributes describe, 300 px crop", _per_call_ms(describer.describe, large), "ms CPU/crop",
          "<= 5"),
-        ("attributes describe varied, 100 px", _per_call_ms(varied.describe, small), "ms/crop",
+        ("attributes describe varied, 100 px", _per_call_ms(varied.describe, small), "ms CPU/crop",
          "<= 5"),
+        (f"attributes describe, {len(rendered)} rendered crops",
+         _per_call_ms(describer.describe, rendered), "ms CPU/crop", "<= 5"),
         ("text parse, VLM-style sentence", _per_call_ms(parse_attributes, sentences), "ms/sentence",
          "-"),
     ]
+    rows.extend(_accuracy_rows())
     return rows
+
+
+def _accuracy_rows() -> list[tuple[str, float, str, str]]:
+    """Accuracy on rendered HIL crops >= 80 px tall (fifty-people, seed 0): not a timing, but
+    the lead's table is where the numbers are read."""
+    from hil.evaluation.describer import EVAL_KEYS, evaluate, simulated_samples
+
+    samples = list(simulated_samples("fifty-people", frames=40, seed=0, stride=10))
+    result = evaluate(AttributeDescriber(), samples)
+    return [(f"accuracy {key} ({len(samples)} rendered crops)", 100.0 * result.accuracy(key), "%",
+             ">= 85") for key in EVAL_KEYS]

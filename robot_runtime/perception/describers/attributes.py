@@ -1,16 +1,22 @@
 """The built-in describer: a person crop -> attributes from colours and body regions, no weights.
 
-The crop is resized to a fixed height, so every step costs the same whatever the box size.
-Body regions come from standing-person proportions of the box (head ~13 % of the height, torso
-to ~50 %, legs to ~92 %, shoes below). A foreground estimate removes pixels that look like the
-background at the crop's left and right borders in the same row (a detector box has a margin of
-floor and wall on both sides); where that would remove most of a region (a tight box: the borders
-are the person's arms) the region is used whole. Skin is the face colour when a face is visible
-(front views), else a generic warm-hue test; exposed skin on the forearms means short sleeves,
-on the shins shorts or a skirt. Everything unknown stays ``None``.
+Measurements come from :mod:`.regions` (bands of standing-person proportions of the person's
+extent in the crop); the decisions here turn them into attributes:
 
-Presentation comes only from weak cues (long hair, skirt, dress -> woman; short hair with
-trousers -> man), so it lowers the confidence instead of pretending to know.
+- colours: the vote winner of each garment band (:mod:`robot_runtime.perception.colors`);
+  a striped top is named by its base colour, not its stripes;
+- sleeves: the top's colour is much narrower at the forearms than at the upper arms when the
+  forearms are bare (this holds for pale skin under a colour cast, where skin tests fail);
+- lower type: shins unlike the lower garment are bare legs, bare thighs too make shorts, else a
+  skirt; covered legs in blue or navy are jeans, else trousers (the commoner reading of each
+  colour: the two look alike);
+- upper type: a skirt in the top's colour is a dress; short sleeves a t-shirt; long sleeves
+  ending low over the hips a jacket, at the waist a shirt or sweater (look-alikes are resolved to
+  the commoner one, so expect confusions there);
+- presentation only from weak cues (long hair, skirt, dress -> woman; short hair with trousers
+  -> man), which lowers the confidence instead of pretending to know.
+
+Everything without evidence stays ``None``; accessories are never guessed.
 
 Adapter module: cv2 for resizing and colour conversion.
 """
@@ -133,7 +139,8 @@ def measure(body: regions.BodyCrop) -> BodyFeatures:
         lower_share=lower_share, shoes_color=shoes_color, hair_color=hair_color,
         hair_share=hair_share, hair_beside_neck=beside, hair_back=back,
         face_visible=body.face is not None, forearm_skin=body.skin_share(regions.FOREARMS),
-        upper_arm_skin=body.skin_share(regions.UPPER_ARMS), shin_skin=body.skin_share(regions.SHINS),
+        upper_arm_skin=body.skin_share(regions.UPPER_ARMS),
+        shin_skin=body.skin_share(regions.SHINS),
         skirt_fill=skirt_fill, striped=is_striped, sleeve_ratio=sleeve_ratio,
         shin_bare=shin_bare, thigh_bare=thigh_bare, garment_bottom=bottom,
     )

@@ -42,9 +42,8 @@ SAME_DELTA_E: Final[float] = 16.0  # two colours this close are "the same garmen
 #: Typical background colour ratios (BGR) of the venues this runs in: warm gray walls and floor.
 BACKGROUND_BGR: Final[np.ndarray] = np.array([0.93, 1.0, 1.05])
 MAX_WB_GAIN: Final[float] = 1.3
-FACE_SHARE: Final[float] = 0.25  # skin share of the head above which a face is visible
-FACE_DELTA_E: Final[float] = 18.0
-SAME_FACE: Final[float] = 12.0  # face band this close to the crown colour: the back of the head  # skin = within this of the face colour, when a face is seen
+FACE_DELTA_E: Final[float] = 18.0  # skin = within this of the face colour, when a face is seen
+SAME_FACE: Final[float] = 12.0  # face band this close to the crown colour: the back of the head
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,16 +124,14 @@ class BodyCrop:
             return 0.0
         return float((np.linalg.norm(lab - reference, axis=1) < delta_e).mean())
 
-    def row_colors(self, band: Band) -> np.ndarray:
-        """Median Lab colour of each row of a band's foreground: ``(rows, 3)`` (NaN if empty)."""
+    def row_lightness(self, band: Band) -> np.ndarray:
+        """Mean ``L*`` of each row of a band's clothed foreground: ``(rows,)`` (NaN if empty)."""
         rows, cols = self._slices(band)
-        lab = self.lab[rows, cols]
         keep = self.foreground[rows, cols] & ~self.skin[rows, cols]
-        out = np.full((lab.shape[0], 3), np.nan, dtype=np.float32)
-        for i in range(lab.shape[0]):
-            if keep[i].any():
-                out[i] = np.median(lab[i][keep[i]], axis=0)
-        return out
+        counts = keep.sum(axis=1)
+        sums = (self.lab[rows, cols, 0] * keep).sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
 
 
 def prepare(crop: np.ndarray) -> BodyCrop:
@@ -243,7 +240,7 @@ def lit_pixels(lab: np.ndarray, keep: float = 0.6) -> np.ndarray:
 
 def striped(body: BodyCrop, min_amplitude: float = 9.0) -> bool:
     """Periodic luminance down the torso centre: at least 4 alternations of a large swing."""
-    profile = body.row_colors(TORSO_CORE)[:, 0]
+    profile = body.row_lightness(TORSO_CORE)
     profile = profile[~np.isnan(profile)]
     if profile.size < 10:
         return False
