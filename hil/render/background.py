@@ -107,21 +107,23 @@ def _shadow(obstacle: Obstacle, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
 
 
 def _ceiling_texture(venue: Venue, lighting: VenueLighting) -> np.ndarray:
-    """Acoustic tiles on a 0.6 m grid with a bright panel over each light; (rows=y, cols=x, 3)."""
+    """Plain ceiling with a bright panel over each light; (rows=y, cols=x, 3).
+
+    No tile grid: a fine grid aliases into moire near the horizon, and that pattern makes the
+    YOLOv8s person model report a whole-image "person" in empty frames.
+    """
     res = CEILING_RES_M
     cols = int(math.ceil(venue.width / res)) + 2 * PAD_TEXELS
     rows = int(math.ceil(venue.depth / res)) + 2 * PAD_TEXELS
     x = (np.arange(cols) - PAD_TEXELS + 0.5) * res
     y = (np.arange(rows) - PAD_TEXELS + 0.5) * res
     gx, gy = np.meshgrid(x, y)
-    grid = (np.mod(gx, 0.6) < res) | (np.mod(gy, 0.6) < res)
-    gain = 0.72 * lighting.evaluate(gx, gy) * np.where(grid, 0.8, 1.0)
+    gain = 0.7 * lighting.evaluate(gx, gy)
     texture = gain[:, :, None] * np.array([215.0, 218.0, 220.0])[None, None, :]
-    lights = venue.lights or ()
-    for light in lights:
+    for light in venue.lights:
         inside = (np.abs(gx - light.x) < 0.6) & (np.abs(gy - light.y) < 0.3)
         texture[inside] = np.array([250.0, 252.0, 255.0]) * min(1.0, 0.8 + 0.2 * light.intensity)
-    return np.clip(texture, 0, 255).astype(np.uint8)
+    return np.ascontiguousarray(np.clip(texture, 0, 255), dtype=np.uint8)
 
 
 def _wall_texture(

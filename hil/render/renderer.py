@@ -29,7 +29,8 @@ from hil.world.state import Obstacle, PersonState, RobotState, Venue, WorldSnaps
 from robot_runtime.errors import InputError
 
 PERSON_RADIUS_M = 0.28  # footprint used for ordering [m]
-MIN_DEPTH_M = 0.35  # people nearer than this to the lens are not drawn [m]
+MIN_DEPTH_M = 0.35
+PERSON_LIGHT = 0.82  # figure colours are albedos: venue light ~1.2 at most must not clip skin  # people nearer than this to the lens are not drawn [m]
 ROBOT_BODY_BGR = np.array([225.0, 228.0, 230.0])
 ROBOT_TORSO_BGR = np.array([60.0, 62.0, 66.0])
 
@@ -168,7 +169,7 @@ class Renderer:
         right = (forward[1], -forward[0])
         toward = ((to_camera[0] * right[0] + to_camera[1] * right[1]) / distance,
                   (to_camera[0] * forward[0] + to_camera[1] * forward[1]) / distance)
-        light = self.lighting.at(person.x, person.y)
+        light = PERSON_LIGHT * self.lighting.at(person.x, person.y)
         u_foot, v_foot = float(pixels[0, 0]), float(pixels[0, 1])
         width, rows, foot_x, foot_y = self.painter.canvas_size(person.appearance, scale)
         x0, y0 = int(round(u_foot - foot_x)), int(round(v_foot - foot_y))

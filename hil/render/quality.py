@@ -1,0 +1,144 @@
+"""Is the synthetic camera realistic enough? Person-detector recall and precision on its frames.
+
+The gate (issue 2): on people at least ``min_height_px`` tall and at least ``min_visible``
+visible, a COCO-style person detector should find >= 85 % (recall), and >= 90 % of its
+detections should be people (precision).
+
+Matching, per frame: detections and ground-truth people are paired greedily by IoU (highest
+first) against the person's *visible* box, IoU >= ``iou_threshold``. Recall counts only the
+eligible people (tall and visible enough). Precision counts every detection: one paired with any
+person (eligible or not; a detection of a half-hidden person is still a person) is true; an
+unpaired detection is false unless it lies mostly (>= 50 % of its area) inside some person's
+full box (a second box on a partly hidden person, not a hallucination), which is neither counted
+true nor false.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from hil.render.groundtruth import GroundTruthPerson
+from hil.render.renderer import RenderedFrame
+from robot_runtime.types import Detection
+
+
+@dataclass(slots=True)
+class DetectionQuality:
+    """Counts over the frames seen so far, with recall and precision."""
+
+    min_height_px: int = 80
+    min_visible: float = 0.7
+    iou_threshold: float = 0.5
+    frames: int = 0
+    eligible: int = 0
+    found: int = 0
+    detections: int = 0
+    true_detections: int = 0
+    ignored_detections: int = 0
+    missed: list[tuple[int, int]] = field(default_factory=list)  # (frame, person id), bounded
+    false: list[tuple[int, tuple[int, int, int, int]]] = field(default_factory=list)  # bounded
+
+    @property
+    def recall(self) -> float:
+        return self.found / self.eligible if self.eligible else float("nan")
+
+    @property
+    def precision(self) -> float:
+        counted = self.detections - self.ignored_detections
+        return self.true_detections / counted if counted else float("nan")
+
+    def summary(self) -> str:
+        return (f"frames {self.frames}: recall {self.recall:.3f} ({self.found}/{self.eligible} "
+                f"people >= {self.min_height_px} px and >= {self.min_visible:.0%} visible), "
+                f"precision {self.precision:.3f} ({self.true_detections}/"
+                f"{self.detections - self.ignored_detections} detections)")
+
+    def add(self, people: Sequence[GroundTruthPerson], detections: Sequence[Detection]) -> None:
+        """Score one frame."""
+        index = self.frames
+        self.frames += 1
+        self.detections += len(detections)
+        pairs = _greedy_pairs([p.visible_box for p in people], [d.box for d in detections],
+                              self.iou_threshold)
+        matched_people = {i for i, _ in pairs}
+        matched_detections = {j for _, j in pairs}
+        self.true_detections += len(pairs)
+        for i, person in enumerate(people):
+            height = person.box[3] - person.box[1]
+            if height >= self.min_height_px and person.visible_fraction >= self.min_visible:
+                self.eligible += 1
+                if i in matched_people:
+                    self.found += 1
+                elif len(self.missed) < 1000:
+                    self.missed.append((index, person.id))
+        for j, detection in enumerate(detections):
+            if j in matched_detections:
+                continue
+            box = tuple(int(round(v)) for v in detection.box)
+            if any(_inside_fraction(detection.box, p.box) >= 0.5 for p in people):
+                self.ignored_detections += 1
+            elif len(self.false) < 1000:
+                self.false.append((index, box))  # type: ignore[arg-type]
+
+
+def _iou(a: Sequence[float], b: Sequence[float]) -> float:
+    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+    inter = ix * iy
+    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
+    return inter / union if union > 0 else 0.0
+
+
+def _inside_fraction(box: Sequence[float], container: Sequence[float]) -> float:
+    ix = max(0.0, min(box[2], container[2]) - max(box[0], container[0]))
+    iy = max(0.0, min(box[3], container[3]) - max(box[1], container[1]))
+    area = (box[2] - box[0]) * (box[3] - box[1])
+    return ix * iy / area if area > 0 else 0.0
+
+
+def _greedy_pairs(truth: Sequence[Sequence[float]], found: Sequence[Sequence[float]],
+                  threshold: float) -> list[tuple[int, int]]:
+    candidates = sorted(
+        ((_iou(t, f), i, j) for i, t in enumerate(truth) for j, f in enumerate(found)),
+        reverse=True,
+    )
+    used_t: set[int] = set()
+    used_f: set[int] = set()
+    pairs = []
+    for iou, i, j in candidates:
+        if iou < threshold:
+            break
+        if i in used_t or j in used_f:
+            continue
+        used_t.add(i)
+        used_f.add(j)
+        pairs.append((i, j))
+    return pairs
+
+
+def evaluate(frames: Iterable[RenderedFrame], detect: Callable[[np.ndarray], Sequence[Detection]],
+             min_height_px: int = 80, min_visible: float = 0.7, through_jpeg: bool = True
+             ) -> DetectionQuality:
+    """Run ``detect`` on each frame (as served: JPEG-decoded by default) and score it."""
+    quality = DetectionQuality(min_height_px=min_height_px, min_visible=min_visible)
+    for frame in frames:
+        image = frame.image
+        if through_jpeg:
+            image = cv2.imdecode(np.frombuffer(frame.jpeg(), np.uint8), cv2.IMREAD_COLOR)
+        quality.add(frame.people, detect(image))
+    return quality
+
+
+def project_detector(input_size: int = 640, score_threshold: float = 0.25
+                     ) -> Callable[[np.ndarray], Sequence[Detection]]:
+    """The project's detector on the packaged YOLOv8s person model (fp16 ONNX), one thread."""
+    from robot_runtime.perception.detector import OnnxDetector
+    from robot_runtime.perception.models import resolve_detector_model
+
+    detector = OnnxDetector(resolve_detector_model("fp32", input_size), input_size,
+                            threads=1, score_threshold=score_threshold)
+    return detector.detect
