@@ -10,6 +10,7 @@ JSON objects holding only the known slots (unknown slots are absent), readable f
 
 from __future__ import annotations
 
+import functools
 import json
 from collections.abc import Iterable, Mapping
 
@@ -89,6 +90,7 @@ def decode_embeddings(rows: Iterable[tuple[bytes, float | None]]) -> np.ndarray:
     return values / np.where(norms > 0, norms, 1.0)
 
 
+@functools.lru_cache(maxsize=4_096)  # bounded: attribute combinations repeat a lot
 def encode_attributes(attributes: PersonAttributes) -> str:
     """Compact JSON of the known slots only (accessories as a sorted list)."""
     known = {k: v for k, v in attributes.to_dict().items() if v is not None}

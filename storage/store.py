@@ -45,8 +45,12 @@ _HARD_CAP_FACTOR = 1.5
 
 
 def wal_limit_bytes(max_db_bytes: int) -> int:
-    """Size the WAL file is truncated to after a checkpoint: an eighth of the store, 1-8 MiB."""
-    return min(8 << 20, max(1 << 20, max_db_bytes // 8))
+    """WAL size that triggers the writer's own checkpoint and is kept after one [bytes].
+
+    An eighth of the store, within 4-8 MiB: every checkpoint costs an fsync, so a WAL much
+    smaller than that multiplies them.
+    """
+    return min(8 << 20, max(4 << 20, max_db_bytes // 8))
 
 
 T = TypeVar("T")

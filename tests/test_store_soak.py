@@ -34,9 +34,9 @@ def _rss_bytes() -> int:
     raise RuntimeError("no VmRSS in /proc/self/status")
 
 
-def _file_bytes(path: Path) -> int:
+def _wal_bytes(path: Path) -> int:
     wal = path.with_name(path.name + "-wal")
-    return path.stat().st_size + (wal.stat().st_size if wal.exists() else 0)
+    return wal.stat().st_size if wal.exists() else 0
 
 
 class _Stream:
@@ -79,7 +79,7 @@ def test_million_observations_keep_size_and_memory_flat(tmp_path: Path) -> None:
     path = tmp_path / "soak.sqlite"
     store = Store.open(path, CONFIG, "r1")
     stream = _Stream()
-    samples: list[tuple[int, int, int]] = []  # (observations so far, file bytes, rss bytes)
+    samples: list[tuple[int, int, int, int]] = []  # (observations, db, WAL, RSS bytes)
     for done in range(BATCH, TOTAL + 1, BATCH):
         store.add_observations(stream.batch(store, BATCH))
         if done % 5_000 == 0:  # consolidation decided a merge of two recent fragments
@@ -90,13 +90,13 @@ def test_million_observations_keep_size_and_memory_flat(tmp_path: Path) -> None:
                 )
             )
         if done % SAMPLE_EVERY == 0:
-            samples.append((done, _file_bytes(path), _rss_bytes()))
+            samples.append((done, path.stat().st_size, _wal_bytes(path), _rss_bytes()))
     store.enforce_bounds()  # the last merge may have overfilled a cluster until the next pass
     stats = store.stats()
     errors = store.integrity_errors()
     fullest = store._conn.execute("SELECT max(kept_count) FROM clusters").fetchone()[0]
     store.close()
-    print("soak samples (observations, file bytes, rss bytes):", samples)
+    print("soak samples (observations, db bytes, WAL bytes, RSS bytes):", samples)
     print("soak final stats:", stats)
     assert errors == []
     assert stats["clusters"] <= CONFIG.max_clusters
@@ -104,10 +104,11 @@ def test_million_observations_keep_size_and_memory_flat(tmp_path: Path) -> None:
     assert stats["observations"] <= CONFIG.max_clusters * (CONFIG.max_observations_per_cluster)
     assert stats["merges"] <= CONFIG.max_merges and stats["members"] > 0
     warm = [s for s in samples if s[0] >= TOTAL // 5]
-    file_sizes = [s[1] for s in warm]
-    rss = [s[2] for s in warm]
-    # page cap plus the WAL (its size limit, or one big transaction beyond it)
-    hard_cap = 1.5 * CONFIG.max_db_bytes + 2 * wal_limit_bytes(CONFIG.max_db_bytes)
-    assert max(file_sizes) <= hard_cap
-    assert max(file_sizes) - file_sizes[0] <= 0.1 * CONFIG.max_db_bytes  # flat after warm-up
+    db_sizes = [s[1] for s in warm]
+    wal_sizes = [s[2] for s in warm]
+    rss = [s[3] for s in warm]
+    assert max(db_sizes) <= 1.5 * CONFIG.max_db_bytes  # the page cap
+    assert max(db_sizes) - db_sizes[0] <= 0.1 * CONFIG.max_db_bytes  # flat after warm-up
+    # the WAL is checkpointed once past its limit: at most the limit plus one batch's pages
+    assert max(wal_sizes) <= wal_limit_bytes(CONFIG.max_db_bytes) + 8 * BATCH * 1024
     assert max(rss) - rss[0] <= 16 << 20  # no growth beyond allocator noise
