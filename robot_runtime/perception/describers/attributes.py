@@ -47,6 +47,7 @@ LONG_HAIR_BACK: Final[float] = 0.5  # hair share down the upper back -> long hai
 #: Top-colour width at the forearms over that at the upper arms below which sleeves are short
 #: (a short sleeve ends above the elbow; skin tests miss pale skin under a colour cast).
 SHORT_SLEEVE_RATIO: Final[float] = 0.78
+STRIPED_FOREARM_SKIN: Final[float] = 0.3  # forearm skin share: short sleeves on a striped top
 SHIN_BARE: Final[float] = 0.7  # shin share unlike the lower garment above which legs are bare
 SHORTS_THIGH_BARE: Final[float] = 0.8  # bare thighs too: shorts (a skirt covers them)
 LONG_TOP_BOTTOM: Final[float] = 0.5  # a top ending below this height share is a jacket
@@ -172,7 +173,10 @@ def decide(features: BodyFeatures, skin_tone: str | None) -> PersonAttributes:
             f.hair_back > LONG_HAIR_BACK and f.upper_color is not None and not f.face_visible
         )
         hair_length = "long" if long_hair else "short"
-    sleeves = "short" if f.sleeve_ratio < SHORT_SLEEVE_RATIO else "long"
+    short = f.sleeve_ratio < SHORT_SLEEVE_RATIO
+    if f.striped:  # stripes blur the width measure: bare forearms must then show as skin
+        short = short or f.forearm_skin > STRIPED_FOREARM_SKIN
+    sleeves = "short" if short else "long"
     lower_type = None
     if f.lower_color is not None:
         if f.shin_bare > SHIN_BARE:

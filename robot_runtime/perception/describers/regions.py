@@ -134,11 +134,20 @@ class BodyCrop:
             return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
 
 
-def prepare(crop: np.ndarray) -> BodyCrop:
-    """Resize, convert to Lab, estimate foreground, skin and the person's vertical extent."""
+def prepare(crop: np.ndarray, white_balance: bool = False) -> BodyCrop:
+    """Resize, convert to Lab, estimate foreground, skin and the person's vertical extent.
+
+    Args:
+        crop: ``(H, W, 3)`` uint8 BGR person crop.
+        white_balance: apply :func:`white_balanced` first. Off by default: on rendered HIL crops
+            it cost 1.5-4 points of garment-colour accuracy (the cameras' casts are mild, and a
+            coloured background misleads it more often than a cast misleads the naming).
+    """
     h, w = crop.shape[:2]
     width = int(np.clip(round(w * WORK_HEIGHT / h), 8, 2 * WORK_HEIGHT))
-    small = white_balanced(cv2.resize(crop, (width, WORK_HEIGHT), interpolation=cv2.INTER_AREA))
+    small = cv2.resize(crop, (width, WORK_HEIGHT), interpolation=cv2.INTER_AREA)
+    if white_balance:
+        small = white_balanced(small)
     lab = colors.to_lab(small)
     edge = max(1, width // 20)
     left = np.median(lab[:, :edge], axis=1, keepdims=True)
