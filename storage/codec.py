@@ -90,6 +90,15 @@ def decode_embeddings(rows: Iterable[tuple[bytes, float | None]]) -> np.ndarray:
     return values / np.where(norms > 0, norms, 1.0)
 
 
+def decode_embedding_list(rows: Iterable[tuple[bytes, float | None]]) -> list[np.ndarray]:
+    """Like :func:`decode_embeddings` but rows may differ in size (``(D_i,)`` arrays)."""
+    pairs = list(rows)
+    try:
+        return list(decode_embeddings(pairs))
+    except ValueError:
+        return [decode_embedding(blob, scale) for blob, scale in pairs]
+
+
 @functools.lru_cache(maxsize=4_096)  # bounded: attribute combinations repeat a lot
 def encode_attributes(attributes: PersonAttributes) -> str:
     """Compact JSON of the known slots only (accessories as a sorted list)."""

@@ -36,7 +36,7 @@ _BUSY_TIMEOUT_MS = 5_000
 
 def rows_to_observations(rows: list[tuple]) -> list[Observation]:
     """Build :class:`Observation` objects from rows of ``_OBS_COLUMNS`` (embeddings in bulk)."""
-    embeddings = codec.decode_embeddings((row[12], row[13]) for row in rows)
+    embeddings = codec.decode_embedding_list((row[12], row[13]) for row in rows)
     return [
         Observation(
             obs_id=row[0],
@@ -58,7 +58,7 @@ def rows_to_observations(rows: list[tuple]) -> list[Observation]:
 
 def rows_to_clusters(rows: list[tuple]) -> list[ClusterRecord]:
     """Build :class:`ClusterRecord` objects from rows of ``_CLUSTER_COLUMNS``."""
-    embeddings = codec.decode_embeddings((row[2], row[3]) for row in rows)
+    embeddings = codec.decode_embedding_list((row[2], row[3]) for row in rows)
     return [
         ClusterRecord(
             cluster_id=row[0],

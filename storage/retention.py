@@ -81,19 +81,27 @@ def _trim_clusters(conn: sqlite3.Connection, limit: int) -> int:
         ).fetchall()
         if len(rows) <= limit:
             continue
-        embeddings = codec.decode_embeddings((r[1], r[2]) for r in rows)
-        anchor: np.ndarray | None = codec.decode_embedding(blob, scale)
-        if anchor is None or anchor.shape[0] != embeddings.shape[1]:
-            anchor = None
-        must_keep = [max(range(len(rows)), key=lambda i: rows[i][5])]  # the newest view
-        with_thumb = [i for i, r in enumerate(rows) if r[3]]
-        if with_thumb:
-            must_keep.append(max(with_thumb, key=lambda i: rows[i][4]))  # the best thumbnail
-        keep = set(diverse_subset(embeddings, limit, anchor, must_keep))
+        keep = _kept_rows(rows, limit, codec.decode_embedding(blob, scale), cluster_id)
         doomed = [(rows[i][0],) for i in range(len(rows)) if i not in keep]
         conn.executemany("DELETE FROM observations WHERE rowid = ?", doomed)
         dropped += len(doomed)
     return dropped
+
+
+def _kept_rows(rows: list[tuple], limit: int, anchor: np.ndarray, cluster_id: str) -> set[int]:
+    """Indices of the rows to keep: newest, best thumbnail, then a diverse subset."""
+    must_keep = [max(range(len(rows)), key=lambda i: rows[i][5])]  # the newest view
+    with_thumb = [i for i, r in enumerate(rows) if r[3]]
+    if with_thumb:
+        must_keep.append(max(with_thumb, key=lambda i: rows[i][4]))  # the best thumbnail
+    try:
+        embeddings = codec.decode_embeddings((r[1], r[2]) for r in rows)
+    except ValueError:  # mixed embedding sizes (e.g. an embedder swap): keep the newest
+        logger.warning("cluster %s: embeddings of mixed sizes, trimming by recency", cluster_id)
+        newest = sorted(range(len(rows)), key=lambda i: rows[i][5], reverse=True)
+        return set(newest[:limit]) | set(must_keep)
+    center = anchor if anchor.shape[0] == embeddings.shape[1] else None
+    return set(diverse_subset(embeddings, limit, center, must_keep))
 
 
 def _drop_thumbnails(conn: sqlite3.Connection, keep: int) -> int:

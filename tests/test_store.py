@@ -405,3 +405,14 @@ def test_every_table_and_column_is_documented(store: Store) -> None:
     missing += [t for t in tables if f"**`{t}`**" not in doc]
     conn.close()
     assert missing == []
+
+
+def test_trimming_survives_mixed_embedding_sizes(tmp_path: Path) -> None:
+    config = StoreConfig(max_observations_per_cluster=3, enforce_every=1000)
+    store = Store.open(tmp_path / "s.sqlite", config, "r1")
+    rng = np.random.default_rng(0)
+    for dim in (384, 384, 128, 128, 384, 128):  # an embedder swap in the middle of a cluster
+        store.add_observation(make_observation(store.next_seq(), rng=rng, dim=dim), "r1:c1")
+    store.enforce_bounds()
+    assert sorted(o.seq for o in store.members("r1:c1")) == [4, 5, 6]
+    store.close()
