@@ -1,7 +1,8 @@
 """Describer accuracy on rendered HIL crops, held against regression floors.
 
-The floors sit a few points under what was measured (see the report in the module docstring of
-``hil.evaluation.describer``'s caller): they catch regressions, not prove the goal.
+The floors sit a few points under what was measured; they catch regressions, they do not prove
+the 85 % goal. Garment *types* stay far below it because the renderer draws look-alikes the same
+way (jeans and trousers; t-shirts and short-sleeved shirts; shirts and sweaters).
 """
 
 from __future__ import annotations
@@ -22,8 +23,9 @@ from hil.evaluation.describer import (
 from robot_runtime.attributes import PersonAttributes
 from robot_runtime.perception.describers import AttributeDescriber
 
-#: Measured on fifty-people, seed 0, 24 instants x 4 robots (~200 crops): floors below that.
-FLOORS = {"upper_color": 0.75, "lower_color": 0.75, "upper_type": 0.3, "lower_type": 0.55}
+#: Measured on fifty-people, seed 0, 24 instants x 4 robots (236 crops): upper colour 0.903,
+#: lower colour 0.928, upper type 0.517, lower type 0.712. Floors a few points below.
+FLOORS = {"upper_color": 0.85, "lower_color": 0.87, "upper_type": 0.45, "lower_type": 0.65}
 
 
 @pytest.fixture(scope="module")
