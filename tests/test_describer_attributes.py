@@ -116,3 +116,16 @@ def test_confidence_is_lower_for_small_crops() -> None:
     big = describer.analyse(draw_person(PEOPLE[2], height=200, seed=1))[1]
     small = describer.analyse(draw_person(PEOPLE[2], height=60, seed=1))[1]
     assert 0.0 < small < big <= 1.0
+
+
+def test_never_raises_on_odd_but_valid_crops() -> None:
+    rng = np.random.default_rng(0)
+    describer = AttributeDescriber(phrasing="varied", seed=1)
+    shapes = [(1, 1), (1, 300), (300, 1), (24, 4), (25, 5), (30, 200), (500, 20), (97, 41)]
+    for h, w in shapes + [tuple(rng.integers(1, 400, 2)) for _ in range(20)]:
+        for crop in (rng.integers(0, 256, (h, w, 3), dtype=np.uint8),
+                     np.zeros((h, w, 3), np.uint8), np.full((h, w, 3), 255, np.uint8)):
+            description = describer.describe(crop)
+            assert 0.0 <= description.confidence <= 1.0
+            assert parse_attributes(description.text).known().keys() <= \
+                description.attributes.known().keys()
