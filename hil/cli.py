@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib
 
-HIL_COMMAND_MODULES: tuple[str, ...] = ("hil.commands.world",)
+HIL_COMMAND_MODULES: tuple[str, ...] = ("hil.commands.world", "hil.commands.run", "hil.commands.render")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

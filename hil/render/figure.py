@@ -197,10 +197,10 @@ class _Brush:
               thickness_m: float, colour: tuple[float, ...]) -> None:
         pa, pb = self._pt(a), self._pt(b)
         thick = max(1, int(round(thickness_m * self.scale)))
-        dark = tuple(c * 0.72 for c in colour[:3]) + (255.0,)
+        dark = tuple(c * 0.8 for c in colour[:3]) + (255.0,)
         cv2.line(self.canvas, pa, pb, dark, thick, AA, SHIFT)
         if thick >= 6:
-            cv2.line(self.canvas, pa, pb, colour, max(1, int(thick * 0.6)), AA, SHIFT)
+            cv2.line(self.canvas, pa, pb, colour, max(1, int(thick * 0.72)), AA, SHIFT)
 
     def _slices(self, levels: list[tuple[float, float, float]], centre: float = 0.0,
                 colour: tuple[float, ...] | None = None) -> None:
