@@ -24,7 +24,16 @@ from robot_runtime.logs import configure_logging
 logger = logging.getLogger(__name__)
 
 #: Modules providing ``register(subparsers)``, in the order ``tdsp --help`` lists them.
-COMMAND_MODULES: tuple[str, ...] = ("robot_runtime.commands.config", "robot_runtime.commands.base", "robot_runtime.commands.perception", "robot_runtime.commands.describe", "robot_runtime.commands.query", "robot_runtime.commands.track")
+COMMAND_MODULES: tuple[str, ...] = (
+    "robot_runtime.commands.run",
+    "robot_runtime.commands.config",
+    "robot_runtime.commands.query",
+    "robot_runtime.commands.swarm",
+    "robot_runtime.commands.perception",
+    "robot_runtime.commands.describe",
+    "robot_runtime.commands.track",
+    "robot_runtime.commands.base",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -73,12 +73,26 @@ class ExplorationLoop:
             **self.counters,
         }
 
-    def step(self) -> VelocityCommand:
-        """One control tick (the thread calls it; tests may call it directly)."""
-        for message in self._link.recv(0.0):
-            if isinstance(message, Proximity):
-                self._ranges = [(r.bearing, r.range_m) for r in message.ranges]
-                self._ranges_t = self._clock()
+    def step(self, wait_proximity_s: float = 0.0) -> VelocityCommand:
+        """One control tick (the thread calls it; tests may call it directly).
+
+        Args:
+            wait_proximity_s: wait up to this long for a new PROXIMITY before deciding [s]
+                (lock-step runs decide on exactly one fresh reading per frame); 0: use what
+                arrived since the last tick.
+        """
+        deadline = time.monotonic() + wait_proximity_s
+        fresh = False
+        while True:
+            for message in self._link.recv(max(0.0, deadline - time.monotonic()) if not fresh else 0.0):
+                if isinstance(message, Proximity):
+                    self._ranges = [(r.bearing, r.range_m) for r in message.ranges]
+                    self._ranges_t = self._clock()
+                    fresh = True
+            if fresh or time.monotonic() >= deadline:
+                break
+        if wait_proximity_s and not fresh:
+            self.counters["proximity_timeouts"] += 1
         now = self._clock()
         command = self._walk.step(now, self._ranges, self._ranges_t)
         if command != self._sent or now - self._sent_t >= self._resend_s:

@@ -72,6 +72,11 @@ class PtyFirmware:
     def connected(self) -> bool:
         return self.core.connected
 
+    @property
+    def handshakes(self) -> int:
+        """Handshakes the host made (the link makes a new one after a watchdog stop)."""
+        return self.core.counters["Hello"]
+
     def _queue(self, data: bytes) -> None:
         if not data:
             return

@@ -108,7 +108,7 @@ class WorldServer:
         while not self._all_connected():
             if time.monotonic() > deadline:
                 missing = [r for r, links in self.robots.items()
-                           if not (links.camera and links.radio and links.firmware.connected)]
+                           if not (links.camera and links.radio and links.firmware.handshakes)]
                 raise LinkError(f"robots {missing} did not connect within {ready_timeout_s} s")
             self._pump(0.05)
         while self.world.t < self.duration_s - 1e-9:
@@ -124,7 +124,7 @@ class WorldServer:
                 self._reply(links.camera, {"op": "end"})
 
     def _all_connected(self) -> bool:
-        return all(links.camera and links.radio and links.firmware.connected
+        return all(links.camera and links.radio and links.firmware.handshakes
                    for links in self.robots.values())
 
     def _pump(self, timeout_s: float) -> None:

@@ -5,7 +5,7 @@
 ``file://clip.mp4``        a video file, paced at ``camera.fps``; ``?loop=1``, ``?pace=0``
 ``file:///abs/clip.mp4``   the same with an absolute path
 ``ros2:///camera/topic``   ``sensor_msgs/Image`` or ``CompressedImage`` (``?type=compressed``)
-``sim://...``              the HIL frame server; added to :data:`SOURCE_FACTORIES` by its owner
+``sim:///PATH?robot=R``    the HIL world's lock-step frame server (:mod:`robot_runtime.camera.sim`)
 =========================  ===============================================================
 
 Every source delivers through a bounded :class:`~robot_runtime.camera.buffer.FrameBuffer`
@@ -53,11 +53,20 @@ def _open_ros2(
     return Ros2ImageSource(path, config, clock, options).start()
 
 
-#: URL scheme -> factory. The HIL wiring adds ``"sim"`` here (or through register_source).
+def _open_sim(
+    path: str, options: dict[str, str], config: CameraConfig, clock: Callable[[], float]
+) -> FrameSource:
+    from robot_runtime.camera.sim import SimCamera
+
+    return SimCamera(config.url)
+
+
+#: URL scheme -> factory.
 SOURCE_FACTORIES: dict[str, SourceFactory] = {
     "v4l2": _open_v4l2,
     "file": _open_file,
     "ros2": _open_ros2,
+    "sim": _open_sim,
 }
 
 

@@ -51,5 +51,8 @@ class SimCamera:
             return None
         return Frame(image=image, t=float(message["t"]), index=int(message["index"]))
 
+    def stats(self) -> dict[str, int]:
+        return {"frames_decoded_badly": self.frames_decoded_badly}
+
     def close(self) -> None:
         self._socket.close()

@@ -374,6 +374,12 @@ class ClusterEngine:
         return Update(tuple(changed), tuple(merges))
 
     def _absorb(self, survivor: ClusterState, absorbed: ClusterState, now: float) -> MergeRecord:
+        self._fold(survivor, absorbed, now)
+        return MergeRecord(
+            absorbed.cluster_id, survivor.cluster_id, now, self.robot_id, self._seq()
+        )
+
+    def _fold(self, survivor: ClusterState, absorbed: ClusterState, now: float) -> None:
         survivor.absorb(absorbed)
         for key in absorbed.tracks:
             entry = self._tracks.get(key)
@@ -385,9 +391,6 @@ class ClusterEngine:
         self._dirty.setdefault(survivor.cluster_id, now)
         self._alias(absorbed.cluster_id, survivor.cluster_id)
         self._reindex(survivor)
-        return MergeRecord(
-            absorbed.cluster_id, survivor.cluster_id, now, self.robot_id, self._seq()
-        )
 
     def _alias(self, absorbed: str, into: str) -> None:
         self._aliases[absorbed] = into
@@ -414,6 +417,44 @@ class ClusterEngine:
         from robot_runtime.clustering.remote import fold_remote
 
         return fold_remote(self, cluster, members, now)
+
+    def apply_merge(self, merge: MergeRecord, now: float) -> Update:
+        """Apply a peer's merge record to the in-memory state, as the store applies it.
+
+        Survivor choice mirrors ``storage.merging.apply_merge``: ``into``'s live cluster, unless
+        ``absorbed`` was already merged elsewhere, in which case the smaller live id survives
+        (so robots converge on the same id). Returns the survivor's record to persist (after the
+        merge record itself); nothing when both already are one cluster here.
+        """
+        absorbed_root, into_root = self.resolve(merge.absorbed), self.resolve(merge.into)
+        if absorbed_root == into_root:
+            return Update()
+        if absorbed_root == merge.absorbed:
+            survivor_id, victim_id = into_root, absorbed_root
+        else:
+            survivor_id, victim_id = sorted((absorbed_root, into_root))
+        victim = self._clusters.get(victim_id)
+        survivor = self._clusters.get(survivor_id)
+        if victim is None:
+            self._alias(victim_id, survivor_id)
+            return Update()
+        if survivor is None:  # the survivor is unknown here: the victim's state takes its id
+            self._clusters.pop(victim_id)
+            self._index.remove(victim_id)
+            victim.cluster_id = survivor_id
+            victim.revision += 1
+            self._clusters[survivor_id] = victim
+            for key in victim.tracks:
+                entry = self._tracks.get(key)
+                if entry is not None:
+                    entry.cluster_id = survivor_id
+            if victim_id in self._dirty:
+                self._dirty[survivor_id] = self._dirty.pop(victim_id)
+            self._alias(victim_id, survivor_id)
+            self._reindex(victim)
+            return Update(changed=(victim.record(),))
+        self._fold(survivor, victim, now)
+        return Update(changed=(survivor.record(),))
 
     def load(
         self, clusters: Sequence[ClusterRecord], members: Mapping[str, Sequence[Observation]]

@@ -20,6 +20,7 @@ from robot_runtime.config.embedder import EmbedderConfig
 from robot_runtime.config.exchange import ExchangeConfig
 from robot_runtime.config.exploration import ExplorationConfig
 from robot_runtime.config.keyframes import KeyframesConfig
+from robot_runtime.config.pipeline import PipelineConfig
 from robot_runtime.config.query import QueryConfig
 from robot_runtime.config.robot import RobotConfig
 from robot_runtime.config.store import StoreConfig
@@ -44,6 +45,7 @@ class DaemonConfig(Section):
     query: QueryConfig = Field(default_factory=QueryConfig)
     exchange: ExchangeConfig = Field(default_factory=ExchangeConfig)
     exploration: ExplorationConfig = Field(default_factory=ExplorationConfig)
+    pipeline: PipelineConfig = Field(default_factory=PipelineConfig)
 
 
 def load_config(path: str | Path) -> DaemonConfig:
@@ -63,6 +65,7 @@ __all__ = [
     "ExplorationConfig",
     "KeyframesConfig",
     "OpenAIBackendConfig",
+    "PipelineConfig",
     "QueryConfig",
     "RobotConfig",
     "Section",

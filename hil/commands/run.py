@@ -1,0 +1,58 @@
+"""``tdsp hil run SCENARIO``: the swarm in the simulated world, evaluated; ``tdsp hil demo``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+DEMO_SCENARIO = "six-people"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    run = subparsers.add_parser("run", help="run real daemons in the simulated world and evaluate")
+    run.add_argument("scenario", help="scenario name (tdsp hil scenarios) or TOML file")
+    _run_options(run, default_out=None)
+    run.set_defaults(func=run_command)
+    demo = subparsers.add_parser(
+        "demo", help=f"the main job: {DEMO_SCENARIO} with td-sp, metrics, the paper's queries, report")
+    _run_options(demo, default_out="out/demo")
+    demo.set_defaults(func=demo_command, scenario=DEMO_SCENARIO)
+
+
+def _run_options(parser: argparse.ArgumentParser, default_out: str | None) -> None:
+    from hil.runner.methods import METHODS
+
+    parser.add_argument("--method", default="td-sp", choices=sorted(METHODS))
+    parser.add_argument("--seed", type=int, help="world seed (default: the scenario's)")
+    parser.add_argument("--minutes", type=float, help="simulated duration (default: the scenario's)")
+    parser.add_argument("--robots", type=int, help="number of robots (default: the scenario's)")
+    parser.add_argument("--detector", default="int8", help="int8 (prepared), fp32 or a model path")
+    parser.add_argument("--input-size", type=int, default=320, choices=(320, 480, 640))
+    parser.add_argument("--out", required=default_out is None, default=default_out,
+                        help="output directory")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _request(args: argparse.Namespace):  # noqa: ANN202
+    from hil.runner.run import RunRequest
+
+    return RunRequest(scenario=args.scenario, method=args.method, seed=args.seed,
+                      minutes=args.minutes, robots=args.robots, detector=args.detector,
+                      input_size=args.input_size, out=Path(args.out),
+                      progress=not args.no_progress)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    from hil.runner.evaluate import evaluate_run
+    from hil.runner.report import print_summary, write_report
+    from hil.runner.run import run_hil
+
+    result = run_hil(_request(args))
+    metrics = evaluate_run(result)
+    write_report(result.out, [metrics])
+    print_summary(metrics, result.out)
+    return 0
+
+
+def demo_command(args: argparse.Namespace) -> int:
+    return run_command(args)

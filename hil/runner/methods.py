@@ -1,0 +1,61 @@
+"""The methods compared in HIL experiments, as robot configurations.
+
+- ``td-sp``: the project's default clustering (hybrid similarity, cannot-links, consolidation);
+- ``paper``: the published method (cosine threshold on sentence embeddings);
+- ``ve-sp``: the visual-embedding baseline (clusters compare visual embeddings of the crops).
+
+Every HIL robot describes with ``phrasing = "varied"``, as a VLM words the same person
+differently from view to view (the paraphrase problem the paper reports).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+METHODS: dict[str, dict[str, dict[str, Any]]] = {
+    "td-sp": {"clustering": {"mode": "hybrid"}},
+    "paper": {"clustering": {"mode": "paper"}},
+}
+
+
+def toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, str | Path):
+        return json.dumps(str(value))
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    raise TypeError(f"no TOML form for {value!r}")
+
+
+def to_toml(sections: dict[str, dict[str, Any]]) -> str:
+    lines = []
+    for name, table in sections.items():
+        lines.append(f"[{name}]")
+        lines.extend(f"{key} = {toml_value(value)}" for key, value in table.items())
+        lines.append("")
+    return "\n".join(lines)
+
+
+def robot_config(method: str, robot: int, seed: int, data_dir: Path, camera_url: str,
+                 base_url: str, transport: str, query_socket: Path, detector: str,
+                 input_size: int, fps: float) -> str:
+    """The TOML configuration of HIL robot ``robot`` for ``method``."""
+    sections: dict[str, dict[str, Any]] = {
+        "robot": {"id": f"r{robot}", "data_dir": data_dir},
+        "camera": {"url": camera_url, "fps": fps},
+        "base": {"url": base_url},
+        "detector": {"model": detector, "input_size": input_size},
+        "describer": {"name": "attributes", "phrasing": "varied", "seed": seed * 1000 + robot},
+        "exchange": {"transport": transport, "share_images": True},
+        "query": {"socket": query_socket},
+        "exploration": {"seed": seed * 1000 + robot},
+        "pipeline": {"scheduling": "lockstep"},
+    }
+    for section, values in METHODS[method].items():
+        sections.setdefault(section, {}).update(values)
+    return to_toml(sections)

@@ -1,0 +1,180 @@
+"""``tdsp hil run``: the world in this process, one real daemon process per robot.
+
+Each robot is ``tdsp run --config robot-R.toml`` with ``camera = "sim://..."``, ``base =
+"pty://..."`` (a real pseudo-terminal with the reference firmware on the other end) and
+``exchange.transport = "relay://..."`` (the simulated radio), in lock-step scheduling: the run is
+the same on any machine for the same seed. Ground truth goes to ``gt.jsonl`` for the evaluation;
+the daemons never see it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hil.runner.methods import METHODS, robot_config
+from hil.wiring.server import WorldServer
+from hil.world.scenario import Scenario, load_scenario, with_overrides
+from hil.world.simulation import World
+from robot_runtime.errors import ConfigError, LinkError
+
+logger = logging.getLogger(__name__)
+
+STOP_TIMEOUT_S = 60.0
+
+
+@dataclass(frozen=True)
+class RunRequest:
+    scenario: str
+    method: str = "td-sp"
+    seed: int | None = None
+    minutes: float | None = None
+    robots: int | None = None
+    detector: str = "int8"
+    input_size: int = 320
+    out: Path = Path("out/run")
+    progress: bool = True
+
+
+@dataclass
+class RunResult:
+    scenario: Scenario
+    request: RunRequest
+    seed: int
+    sim_seconds: float
+    wall_seconds: float
+    robot_ids: list[int]
+    out: Path
+    peak_rss: dict[int, int] = field(default_factory=dict)
+    radio: dict[str, Any] = field(default_factory=dict)
+
+
+def resolve_scenario(request: RunRequest) -> tuple[Scenario, int, float]:
+    scenario = load_scenario(request.scenario)
+    if request.robots is not None:
+        scenario = with_overrides(scenario, robots=request.robots, robot_poses=None)
+    if request.method not in METHODS:
+        raise ConfigError(f"--method: expected one of {', '.join(METHODS)}, got {request.method!r}")
+    seed = scenario.seed if request.seed is None else request.seed
+    duration = scenario.duration_s if request.minutes is None else request.minutes * 60.0
+    return scenario, seed, duration
+
+
+def swarm_key(seed: int) -> bytes:
+    """A per-run test key (robots of one run share it; it protects nothing real)."""
+    return hashlib.sha256(f"tdsp-hil-{seed}".encode()).hexdigest().encode()
+
+
+def run_hil(request: RunRequest) -> RunResult:
+    scenario, seed, duration = resolve_scenario(request)
+    out = request.out
+    out.mkdir(parents=True, exist_ok=True)
+    runtime = Path(tempfile.mkdtemp(prefix="tdsp-hil-"))  # short paths for Unix sockets
+    world = World(scenario, seed=seed)
+    socket_path = runtime / "world.sock"
+    processes: dict[int, subprocess.Popen[bytes]] = {}
+    peak: dict[int, int] = {}
+    with (out / "gt.jsonl").open("w") as gt_log:
+        server = WorldServer(world, socket_path, gt_log, duration,
+                             on_round=_progress(request, duration, processes, peak))
+        try:
+            for rid in world.robot_ids:
+                processes[rid] = _start_daemon(request, scenario, seed, rid, out, runtime, server)
+            started = time.perf_counter()
+            server.serve()
+            wall = time.perf_counter() - started
+            _wait(processes)
+        finally:
+            for process in processes.values():
+                if process.poll() is None:
+                    process.kill()
+            server.close()
+            shutil.rmtree(runtime, ignore_errors=True)
+    failed = {rid: p.returncode for rid, p in processes.items() if p.returncode}
+    if failed:
+        raise LinkError(f"robot daemons failed: {failed}; see {out}/robots/*/daemon.log")
+    stats = server.radio.stats
+    return RunResult(scenario, request, seed, world.t, wall, list(world.robot_ids), out, peak,
+                     {"sent_bytes": stats.sent_bytes, "delivered_bytes": stats.delivered_bytes,
+                      "lost": stats.lost, "dropped_queue": stats.dropped_queue})
+
+
+def _start_daemon(request: RunRequest, scenario: Scenario, seed: int, rid: int, out: Path,
+                  runtime: Path, server: WorldServer) -> subprocess.Popen[bytes]:
+    data_dir = out / "robots" / f"r{rid}"
+    if data_dir.exists():
+        shutil.rmtree(data_dir)
+    data_dir.mkdir(parents=True)
+    (data_dir / "swarm.key").write_bytes(swarm_key(seed))
+    config = robot_config(
+        method=request.method, robot=rid, seed=seed, data_dir=data_dir,
+        camera_url=f"sim://{server.socket_path}?robot={rid}",
+        base_url=f"pty://{server.pty_path(rid)}",
+        transport=f"relay://{server.socket_path}?robot={rid}",
+        query_socket=runtime / f"r{rid}.sock", detector=request.detector,
+        input_size=request.input_size, fps=scenario.camera.fps)
+    path = data_dir / "robot.toml"
+    path.write_text(config)
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONHASHSEED": "0"}
+    log = (data_dir / "daemon.log").open("wb")
+    return subprocess.Popen([sys.executable, "-m", "robot_runtime.cli", "--log-level", "INFO",
+                             "run", "--config", str(path)], stdout=log, stderr=log, env=env)
+
+
+def _wait(processes: dict[int, subprocess.Popen[bytes]]) -> None:
+    deadline = time.monotonic() + STOP_TIMEOUT_S
+    for process in processes.values():
+        try:
+            process.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            process.terminate()
+            process.wait(timeout=10)
+
+
+def _rss(pid: int) -> int:
+    try:
+        with open(f"/proc/{pid}/status") as handle:
+            for line in handle:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return 0
+
+
+def _progress(request: RunRequest, duration: float, processes: dict[int, subprocess.Popen[bytes]],
+              peak: dict[int, int]) -> Any:
+    bar = None
+    if request.progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(duration, 1), unit="sim s", file=sys.stderr, dynamic_ncols=True)
+
+    def on_round(server: WorldServer) -> None:
+        if server.round % 20 == 0:
+            for rid, process in processes.items():
+                peak[rid] = max(peak.get(rid, 0), _rss(process.pid))
+        if bar is not None:
+            bar.n = round(min(server.world.t, duration), 1)
+            radio = server.radio.stats
+            bar.set_postfix_str(f"frames {server.round * len(processes)}, radio "
+                                f"{sum(radio.delivered_bytes.values()) // 1024} KiB", refresh=False)
+            bar.refresh()
+            if server.world.t >= duration - 1e-9:
+                bar.close()
+
+    return on_round
+
+
+def write_json(path: Path, data: Any) -> None:
+    path.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")

@@ -1,0 +1,266 @@
+"""The robot daemon's lifecycle: ordered start, loops, reverse stop.
+
+``App(config).run()`` starts, in order: the store, the models (warmed up), the clustering
+state (rebuilt from the store), the base link and exploration, the camera, the query socket and
+the swarm exchange; then tells systemd it is ready and pings its watchdog while frames keep being
+processed. SIGTERM and SIGINT set one stop event; stopping undoes the steps in reverse, flushing
+pending summaries so the store is consistent.
+
+Two schedulings (``pipeline.scheduling``):
+
+- ``threads`` (a robot): the camera loop (detect, track, key frames) never waits for the
+  describer; the identity thread (describe, embed, cluster, store, swarm exchange) takes crops
+  from the key-frame selector's bounded queue; the exploration loop and the link's heartbeat have
+  threads of their own.
+- ``lockstep`` (the HIL): one loop handles each frame completely (control, perception, identity,
+  exchange) before asking for the next, with time taken from the frames, so a run repeats.
+"""
+
+from __future__ import annotations
+
+import logging
+import random
+import signal
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from robot_runtime.config import DaemonConfig
+from robot_runtime.daemon.notify import SystemdNotifier, watchdog_period_s
+from robot_runtime.daemon.perception import FramePerception
+from robot_runtime.daemon.status import DaemonStatus
+from robot_runtime.errors import EndOfStream, TdspError
+
+logger = logging.getLogger(__name__)
+
+Step = tuple[str, Callable[[], None], Callable[[], None]]
+
+
+class App:
+    """One robot's daemon. ``run()`` blocks until stopped (signal, end of stream, fatal error)."""
+
+    def __init__(self, config: DaemonConfig) -> None:
+        self.config = config
+        self.robot_id = config.robot.id
+        self.data_dir = Path(config.robot.data_dir)
+        self.status = DaemonStatus()
+        self.stop_event = threading.Event()
+        self.notifier = SystemdNotifier()
+        self._started: list[Step] = []
+        self._threads: list[threading.Thread] = []
+        self._last_progress = time.monotonic()
+        self._now: Callable[[], float] = time.monotonic
+        self._frame_t = 0.0
+        self.store: Any = None
+        self.identity: Any = None
+        self.perception: FramePerception | None = None
+        self._detector: Any = None
+        self.camera: Any = None
+        self.link: Any = None
+        self.exploration: Any = None
+        self.exchange: Any = None
+        self.query_server: Any = None
+        self.error: BaseException | None = None
+
+    # --- lifecycle ------------------------------------------------------------------------
+
+    def steps(self) -> list[Step]:
+        steps: list[Step] = [
+            ("store", self._open_store, self._close_store),
+            ("models", self._load_models, lambda: None),
+            ("base", self._open_base, self._close_base),
+            ("camera", self._open_camera, self._close_camera),
+            ("query socket", self._open_query, self._close_query),
+        ]
+        if self.config.exchange.enabled:
+            steps.append(("swarm exchange", self._open_exchange, self._close_exchange))
+        return steps
+
+    def start(self) -> None:
+        for name, start, stop in self.steps():
+            logger.info("starting %s", name)
+            start()
+            self._started.append((name, start, stop))
+        self.notifier.ready()
+        logger.info("robot %s ready (%s)", self.robot_id, self.config.pipeline.scheduling)
+
+    def stop(self) -> None:
+        self.stop_event.set()
+        self.notifier.stopping()
+        for thread in self._threads:
+            thread.join(timeout=10.0)
+        counters = self.status.snapshot()["counters"]
+        logger.info("robot %s stopping after %s", self.robot_id,
+                    ", ".join(f"{k}={v}" for k, v in sorted(counters.items())) or "no frames")
+        while self._started:
+            name, _, stop = self._started.pop()
+            logger.info("stopping %s", name)
+            try:
+                stop()
+            except Exception:  # keep undoing the other steps
+                logger.exception("stopping %s failed", name)
+
+    def run(self) -> int:
+        """Start, loop until stopped, stop. Returns the exit status."""
+        self._install_signals()
+        try:
+            self.start()
+            if self.config.pipeline.scheduling == "lockstep":
+                self._lockstep_loop()
+            else:
+                self._threaded_loops()
+        except EndOfStream:
+            logger.info("camera stream ended")
+        except TdspError as error:
+            self.error = error
+            logger.error("%s", error)
+        finally:
+            self.stop()
+        return 1 if self.error else 0
+
+    def _install_signals(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for signum in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(signum, lambda *_: self.stop_event.set())
+
+    # --- steps ----------------------------------------------------------------------------
+
+    def _open_store(self) -> None:
+        from storage.store import Store
+
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        self.store = Store.open(self.data_dir / self.config.store.path, self.config.store, self.robot_id)
+
+    def _close_store(self) -> None:
+        if self.identity is not None:
+            self.identity.flush(self._now())
+        self.store.close()
+
+    def _load_models(self) -> None:
+        from robot_runtime.daemon.components import build_detector, build_identity
+
+        self.identity = build_identity(self.config, self.store, self.status)
+        self._detector = build_detector(self.config)
+
+    def _open_base(self) -> None:
+        from firmware_bridge.link_settings import LinkSettings
+        from firmware_bridge.urls import open_base_link
+        from robot_runtime.exploration import BallisticWalk, WalkParameters
+        from robot_runtime.exploration_loop import ExplorationLoop
+
+        self.link = open_base_link(self.config.base.url, LinkSettings.from_config(self.config.base))
+        walk = BallisticWalk(WalkParameters.from_config(self.config.exploration),
+                             random.Random(f"{self.config.exploration.seed}:{self.robot_id}"))
+        if self.config.exploration.enabled:
+            lockstep = self.config.pipeline.scheduling == "lockstep"
+            self.exploration = ExplorationLoop(
+                self.link, walk, self.config.exploration.control_period_s,
+                clock=(lambda: self._frame_t) if lockstep else time.monotonic)
+            if not lockstep:
+                self.exploration.start()
+
+    def _close_base(self) -> None:
+        if self.exploration is not None:
+            self.exploration.stop()
+        self.link.close()
+
+    def _open_camera(self) -> None:
+        from robot_runtime.camera import open_frame_source
+
+        self.camera = open_frame_source(self.config.camera)
+        fps = float(getattr(self.camera, "fps", 0.0) or self.config.camera.fps)
+        self.perception = FramePerception(self.config, self._detector, fps, self.status)
+
+    def _close_camera(self) -> None:
+        self.camera.close()
+
+    def _open_query(self) -> None:
+        from robot_runtime.daemon.components import build_query_server
+
+        self.query_server = build_query_server(self.config, self.stats, self.identity.embedder)
+        self.query_server.start()
+
+    def _close_query(self) -> None:
+        self.query_server.stop()
+
+    def _open_exchange(self) -> None:
+        from robot_runtime.daemon.components import query_answers
+        from robot_runtime.daemon.swarm_link import SwarmSink, build_exchange
+
+        sink = SwarmSink(self.store, self.identity.engine, lambda: self._now(), self.status)
+        self.exchange = build_exchange(
+            self.config.exchange, self.robot_id, self.data_dir, self.store, sink, self._pose,
+            query_answers(self.query_server))
+
+    def _close_exchange(self) -> None:
+        self.exchange._transport.close()
+
+    def _pose(self) -> tuple[float, float, float]:
+        from firmware_bridge.messages import Odometry
+
+        latest = getattr(self.link, "latest", {}).get(Odometry)
+        return (latest.x, latest.y, latest.theta) if latest is not None else (0.0, 0.0, 0.0)
+
+    # --- loops ----------------------------------------------------------------------------
+
+    def _lockstep_loop(self) -> None:
+        from robot_runtime.daemon.loops import lockstep_round
+
+        self._now = lambda: self._frame_t
+        while not self.stop_event.is_set():
+            lockstep_round(self)
+            self._progress()
+
+    def _threaded_loops(self) -> None:
+        from robot_runtime.daemon.loops import camera_loop, identity_loop
+
+        for name, target in (("camera", camera_loop), ("identity", identity_loop)):
+            thread = threading.Thread(target=self._guard(target), name=name, daemon=True)
+            thread.start()
+            self._threads.append(thread)
+        period = watchdog_period_s() or 1.0
+        while not self.stop_event.wait(period):
+            if time.monotonic() - self._last_progress < self.config.pipeline.watchdog_stall_s:
+                self.notifier.watchdog()
+        if self.error is not None:
+            raise self.error
+
+    def _guard(self, target: Callable[[App], None]) -> Callable[[], None]:
+        def run() -> None:
+            try:
+                target(self)
+            except EndOfStream:
+                logger.info("camera stream ended")
+            except BaseException as error:  # a dead loop stops the daemon: systemd restarts it
+                logger.exception("%s loop died", threading.current_thread().name)
+                self.error = error if isinstance(error, TdspError) else TdspError(repr(error))
+            finally:
+                self.stop_event.set()
+        return run
+
+    def _progress(self) -> None:
+        self._last_progress = time.monotonic()
+        if self.config.pipeline.scheduling == "lockstep":
+            return
+        self.notifier.watchdog()
+
+    # --- status ---------------------------------------------------------------------------
+
+    def stats(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"robot": self.robot_id, **self.status.snapshot()}
+        if self.perception is not None:
+            out["perception"] = self.perception.stats()
+        if self.camera is not None and hasattr(self.camera, "stats"):
+            out["camera"] = self.camera.stats()
+        if self.link is not None and hasattr(self.link, "stats"):
+            out["base"] = self.link.stats()
+        if self.exploration is not None:
+            out["exploration"] = self.exploration.stats()
+        if self.exchange is not None:
+            out["exchange"] = self.exchange.stats.as_dict()
+        if self.identity is not None:
+            out["clustering"] = self.identity.engine.stats()
+        return out

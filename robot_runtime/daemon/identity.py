@@ -1,0 +1,104 @@
+"""The identity stage: crop -> description -> embedding -> cluster -> store.
+
+One instance, used from one thread (the identity worker in threads mode, the main loop in
+lock-step mode): it owns the clustering engine's in-memory state and is the store's one writer,
+so every clustering step (observation, changed clusters, merges) is one transaction.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+
+import cv2
+import numpy as np
+
+from robot_runtime.clustering.engine import ClusterEngine
+from robot_runtime.config.pipeline import PipelineConfig
+from robot_runtime.daemon.status import DaemonStatus
+from robot_runtime.errors import InputError
+from robot_runtime.perception.keyframes import Crop
+from robot_runtime.ports import Describer, Embedder
+from robot_runtime.types import ClusterRecord, MergeRecord, Observation
+from storage.store import Store
+
+logger = logging.getLogger(__name__)
+
+
+def encode_thumbnail(image: np.ndarray, height_px: int, quality: int, max_bytes: int) -> bytes | None:
+    """A JPEG of the crop scaled to ``height_px``, lowering quality until it fits ``max_bytes``."""
+    if max_bytes <= 0 or image.size == 0:
+        return None
+    scale = height_px / image.shape[0]
+    if scale < 1.0:
+        image = cv2.resize(image, (max(1, round(image.shape[1] * scale)), height_px),
+                           interpolation=cv2.INTER_AREA)
+    for q in (quality, 60, 45, 30):
+        ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, q])
+        if ok and len(data) <= max_bytes:
+            return data.tobytes()
+    return None
+
+
+class IdentityStage:
+    def __init__(self, robot_id: str, config: PipelineConfig, store: Store, engine: ClusterEngine,
+                 describer: Describer, embedder: Embedder, status: DaemonStatus,
+                 max_thumbnail_bytes: int) -> None:
+        self.robot_id = robot_id
+        self._config = config
+        self.store = store
+        self.engine = engine
+        self._describer = describer
+        self.embedder = embedder
+        self._status = status
+        self._max_thumbnail = max_thumbnail_bytes
+
+    def observe(self, crop: Crop, co_visible: frozenset[int]) -> Observation | None:
+        """Describe, embed, cluster and store one crop; None if the crop was unusable."""
+        start = time.perf_counter()
+        try:
+            description = self._describer.describe(crop.image)
+        except InputError as error:
+            self._status.count("crops_rejected")
+            logger.debug("crop of track %d rejected: %s", crop.track_id, error)
+            return None
+        described = time.perf_counter()
+        embedding = self.embedder.embed([description.text])[0]
+        embedded = time.perf_counter()
+        seq = self.store.next_seq()
+        obs = Observation(
+            obs_id=f"{self.robot_id}:{seq}", origin=self.robot_id, seq=seq,
+            track_id=crop.track_id, t=crop.t, frame=crop.frame, box=crop.box,
+            text=description.text, attributes=description.attributes, embedding=embedding,
+            confidence=description.confidence,
+            thumbnail=encode_thumbnail(crop.image, self._config.thumbnail_height_px,
+                                       self._config.thumbnail_quality, self._max_thumbnail),
+        )
+        assignment = self.engine.assign(obs, co_visible)
+        clustered = time.perf_counter()
+        self.store.commit(observations=[(obs, assignment.cluster_id)],
+                          clusters=assignment.changed, merges=assignment.merges)
+        self._status.time("describe", described - start)
+        self._status.time("embed", embedded - described)
+        self._status.time("cluster", clustered - embedded)
+        self._status.time("store", time.perf_counter() - clustered)
+        self._status.count("descriptions")
+        if description.source.endswith("(fallback)"):
+            self._status.count("describer_fallbacks")
+        return obs
+
+    def tick(self, now: float) -> None:
+        """Periodic work: debounced summaries, consolidation, and forgetting evicted clusters."""
+        update = self.engine.tick(now)
+        self.persist(update.changed, update.merges)
+        for cluster_id in self.store.take_evicted():
+            self.engine.drop(cluster_id)
+
+    def persist(self, changed: Sequence[ClusterRecord], merges: Sequence[MergeRecord]) -> None:
+        if changed or merges:
+            self.store.commit(clusters=changed, merges=merges)
+
+    def flush(self, now: float) -> None:
+        """Write every pending summary (before shutdown)."""
+        self.persist(self.engine.flush(now), ())

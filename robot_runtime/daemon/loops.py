@@ -1,0 +1,75 @@
+"""The daemon's loops. Each takes the :class:`~robot_runtime.daemon.app.App` it runs in.
+
+Bad input inside a loop (an unusable crop, a peer's junk) is counted and dropped by the stage
+that meets it; only a fault of the daemon itself ends a loop (and with it the daemon, which
+systemd restarts).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from robot_runtime.daemon.app import App
+
+logger = logging.getLogger(__name__)
+
+CAMERA_TIMEOUT_S = 0.5  # a read waits this long before the loop checks for a stop [s]
+IDLE_WAIT_S = 0.02  # identity thread's pause when no crop waits [s]
+LOCKSTEP_FRAME_TIMEOUT_S = 120.0  # a lock-step world may be slow, never silent this long [s]
+
+
+def camera_loop(app: App) -> None:
+    """Frames in, tracks and key-frame crops out; never waits for the describer."""
+    assert app.perception is not None
+    while not app.stop_event.is_set():
+        start = time.perf_counter()
+        frame = app.camera.read(CAMERA_TIMEOUT_S)
+        if frame is None:
+            continue
+        app.status.time("camera", time.perf_counter() - start)
+        app.status.count("frames")
+        app._frame_t = frame.t
+        app.perception.process(frame)
+        app._progress()
+
+
+def identity_loop(app: App) -> None:
+    """Crops in, observations, clusters and swarm exchange out (the store's one writer)."""
+    assert app.perception is not None
+    next_exchange = 0.0
+    while not app.stop_event.is_set():
+        crop = app.perception.take_crop()
+        now = time.monotonic()
+        if crop is not None:
+            app.identity.observe(crop, app.perception.co_visible(crop))
+        app.identity.tick(now)
+        if app.exchange is not None and now >= next_exchange:
+            start = time.perf_counter()
+            app.exchange.tick(now)
+            app.status.time("exchange", time.perf_counter() - start)
+            next_exchange = now + app.config.pipeline.exchange_period_s
+        if crop is None:
+            app.stop_event.wait(IDLE_WAIT_S)
+
+
+def lockstep_round(app: App) -> None:
+    """One frame, handled completely: control, perception, identity, exchange."""
+    assert app.perception is not None
+    frame = app.camera.read(LOCKSTEP_FRAME_TIMEOUT_S)
+    if frame is None:
+        return
+    app.status.count("frames")
+    app._frame_t = frame.t
+    if app.exploration is not None:
+        app.exploration.step(wait_proximity_s=app.config.pipeline.proximity_wait_s)
+    app.perception.process(frame)
+    while (crop := app.perception.take_crop()) is not None:
+        app.identity.observe(crop, app.perception.co_visible(crop))
+    app.identity.tick(frame.t)
+    if app.exchange is not None:
+        start = time.perf_counter()
+        app.exchange.tick(frame.t)
+        app.status.time("exchange", time.perf_counter() - start)

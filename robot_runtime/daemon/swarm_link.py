@@ -1,0 +1,71 @@
+"""The daemon's side of the swarm exchange: what received data does to clusters and store.
+
+:class:`SwarmSink` is the exchange's :class:`~robot_runtime.swarm.sync.RemoteSink`: a received
+cluster goes through the clustering engine's ``merge_remote`` (the same similarity and
+cannot-link rules as local clustering), a received merge record through ``apply_merge``, and
+every decision is persisted in one store transaction. It runs on the identity thread, the one
+that owns the engine and writes the store.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from robot_runtime.clustering.engine import ClusterEngine
+from robot_runtime.config.exchange import ExchangeConfig
+from robot_runtime.daemon.status import DaemonStatus
+from robot_runtime.errors import ConfigError
+from robot_runtime.swarm.auth import Envelope
+from robot_runtime.swarm.sync import Exchange, QueryHandler
+from robot_runtime.swarm.transports import open_transport
+from robot_runtime.types import ClusterRecord, MergeRecord, Observation
+from storage.store import Store
+
+logger = logging.getLogger(__name__)
+
+
+class SwarmSink:
+    def __init__(self, store: Store, engine: ClusterEngine, now: Callable[[], float],
+                 status: DaemonStatus) -> None:
+        self._store = store
+        self._engine = engine
+        self._now = now
+        self._status = status
+
+    def apply_remote(self, cluster: ClusterRecord, observations: Sequence[Observation]) -> None:
+        assignment = self._engine.merge_remote(cluster, observations, self._now())
+        self._store.commit(observations=[(o, assignment.cluster_id) for o in observations],
+                           clusters=assignment.changed, merges=assignment.merges)
+        self._status.count("remote_observations", len(observations))
+
+    def apply_remote_merge(self, merge: MergeRecord) -> None:
+        update = self._engine.apply_merge(merge, self._now())
+        self._store.commit(clusters=update.changed, merges=(merge, *update.merges))
+        self._status.count("remote_merges")
+
+    def note_version(self, origin: str, seq: int) -> None:
+        self._store.advance_origin(origin, seq)
+
+
+def read_swarm_key(path: Path) -> bytes:
+    """The shared swarm key (raw bytes of the key file, surrounding whitespace stripped)."""
+    try:
+        key = path.read_bytes().strip()
+    except OSError as error:
+        raise ConfigError(f"exchange.swarm_key_file: cannot read {path}: {error}") from None
+    if len(key) < 16:
+        raise ConfigError(f"exchange.swarm_key_file: {path} holds {len(key)} bytes, need >= 16")
+    return key
+
+
+def build_exchange(config: ExchangeConfig, robot_id: str, data_dir: Path, store: Store,
+                   sink: SwarmSink, pose: Callable[[], tuple[float, float, float]],
+                   query_handler: QueryHandler | None, counter_start: int | None = None) -> Exchange:
+    key = read_swarm_key(data_dir / config.swarm_key_file)
+    start = counter_start if counter_start is not None else time.time_ns() // 1000
+    envelope = Envelope(key, robot_id, start, config.max_message_bytes)
+    transport = open_transport(config.transport, robot_id, config.max_message_bytes)
+    return Exchange(config, envelope, transport, store, sink, pose, query_handler)
