@@ -242,7 +242,13 @@ def mean_metrics(rows: list[dict[str, float]]) -> dict[str, float]:
 
 
 def sweep(seeds: Sequence[int], embed: Embed, paper: bool = True) -> list[dict[str, object]]:
-    streams = [synthetic_stream(s, embed=embed) for s in seeds]
+    return sweep_streams([synthetic_stream(s, embed=embed) for s in seeds], embed, paper)
+
+
+def sweep_streams(
+    streams: Sequence[Sequence[StreamItem]], embed: Embed, paper: bool = True
+) -> list[dict[str, object]]:
+    """Mean metrics of every paper threshold and every hybrid grid point over ``streams``."""
     results: list[dict[str, object]] = []
     for threshold in PAPER_THRESHOLDS if paper else ():
         config = ClusteringConfig(mode="paper", threshold=threshold)
@@ -307,8 +313,15 @@ def ablation(seeds: Sequence[int], embed: Embed) -> dict[str, dict[str, float]]:
         "no cannot-links": (default, False),
         "no consolidation": (default.model_copy(update={"consolidate_every_s": 0.0}), True),
         "no attributes (cosine to centroid, threshold 0.75)": (
-            default.model_copy(update={"attribute_weight": 0.0, "hybrid_threshold": 0.75,
-                                       "consolidate_threshold": 0.75}), True),
+            default.model_copy(
+                update={
+                    "attribute_weight": 0.0,
+                    "hybrid_threshold": 0.75,
+                    "consolidate_threshold": 0.75,
+                }
+            ),
+            True,
+        ),
         "paper (defaults)": (ClusteringConfig(mode="paper"), True),
     }
     return {

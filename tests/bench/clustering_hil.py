@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import pickle
 import sys
 from collections.abc import Sequence
 
@@ -22,7 +23,13 @@ import numpy as np
 
 from robot_runtime.config.clustering import ClusteringConfig
 from robot_runtime.types import Observation
-from tests.bench.clustering_eval import StreamItem, mean_metrics, minilm_embedder, run_engine
+from tests.bench.clustering_eval import (
+    StreamItem,
+    mean_metrics,
+    minilm_embedder,
+    run_engine,
+    sweep_streams,
+)
 
 MIN_HEIGHT_PX = 80
 MIN_VISIBLE = 0.7
@@ -30,8 +37,9 @@ GAP_FRAMES = 10
 INTERVAL_S = 2.0
 
 
-def hil_streams(scenario_name: str, frames: int, robots: Sequence[int],
-                seed: int | None = None) -> dict[int, list[StreamItem]]:
+def hil_streams(
+    scenario_name: str, frames: int, robots: Sequence[int], seed: int | None = None
+) -> dict[int, list[StreamItem]]:
     """Per robot, its described key-frame observations of a rendered scenario run."""
     from hil.render.tour import render_tour
     from hil.world.scenario import load_scenario
@@ -69,9 +77,19 @@ def hil_streams(scenario_name: str, frames: int, robots: Sequence[int],
             x1, y1, x2, y2 = (int(v) for v in person.visible_box)
             description = describer.describe(frame.image[y1:y2, x1:x2])
             seq = len(pending[robot]) + 1
-            obs = Observation(f"r{robot}:{seq}", f"r{robot}", seq, track, frame.t, frame_no,
-                              (x1, y1, x2, y2), description.text, description.attributes,
-                              np.zeros(1, np.float32), description.confidence)
+            obs = Observation(
+                f"r{robot}:{seq}",
+                f"r{robot}",
+                seq,
+                track,
+                frame.t,
+                frame_no,
+                (x1, y1, x2, y2),
+                description.text,
+                description.attributes,
+                np.zeros(1, np.float32),
+                description.confidence,
+            )
             others = frozenset(t for pid, t in tracks.items() if pid != person.id)
             pending[robot].append((obs, person.id, others))
     out: dict[int, list[StreamItem]] = {}
@@ -93,17 +111,17 @@ def _with_embedding(obs: Observation, vector: np.ndarray) -> Observation:
     return replace(obs, embedding=vector)
 
 
-def compare(scenario: str, frames: int, robots: Sequence[int]) -> dict[str, dict[str, float]]:
-    streams = hil_streams(scenario, frames, robots)
+def compare(streams: dict[int, list[StreamItem]]) -> dict[str, dict[str, float]]:
     embed = minilm_embedder()
     out = {}
     for mode in ("paper", "hybrid"):
         config = ClusteringConfig(mode=mode)  # type: ignore[arg-type]
         rows = [run_engine(s, config, embed) for s in streams.values() if s]
         out[mode] = mean_metrics(rows)
-    out["stream"] = {"observations": float(sum(len(s) for s in streams.values())),
-                     "tracks": float(sum(len({i.observation.track_id for i in s})
-                                         for s in streams.values()))}
+    out["stream"] = {
+        "observations": float(sum(len(s) for s in streams.values())),
+        "tracks": float(sum(len({i.observation.track_id for i in s}) for s in streams.values())),
+    }
     return out
 
 
@@ -112,10 +130,27 @@ def main(argv: list[str]) -> int:
     parser.add_argument("scenario", nargs="?", default="fifty-people")
     parser.add_argument("--frames", type=int, default=1500)
     parser.add_argument("--robots", default="0")
+    parser.add_argument("--seed", type=int, default=None, help="world seed (default: scenario's)")
+    parser.add_argument("--save", help="pickle the described streams here")
+    parser.add_argument("--load", help="use streams pickled by --save instead of rendering")
+    parser.add_argument("--sweep", action="store_true", help="threshold sweep on the streams")
     args = parser.parse_args(argv)
     robots = [int(r) for r in args.robots.split(",")]
-    result = compare(args.scenario, args.frames, robots)
-    for key, metrics in result.items():
+    if args.load:
+        with open(args.load, "rb") as handle:
+            streams = pickle.load(handle)
+    else:
+        streams = hil_streams(args.scenario, args.frames, robots, args.seed)
+    if args.save:
+        with open(args.save, "wb") as handle:
+            pickle.dump(streams, handle)
+    if args.sweep:
+        for row in sweep_streams([s for s in streams.values() if s], minilm_embedder()):
+            print(
+                json.dumps({k: round(v, 3) if isinstance(v, float) else v for k, v in row.items()})
+            )
+        return 0
+    for key, metrics in compare(streams).items():
         print(key, json.dumps({k: round(v, 3) for k, v in metrics.items()}))
     return 0
 
