@@ -82,6 +82,8 @@ def test_disagreement_fails_loudly_and_installs_nothing(tmp_path: Path, frames) 
     source = models.packaged_model(models.DEFAULT_DETECTOR)
     with pytest.raises(quantize.QuantizationError, match="not installed"):
         quantize.prepare_int8(source, SIZE, frames[:12], tmp_path, min_agreement=1.01)
+    with pytest.raises(quantize.QuantizationError, match="precision >= 101%"):
+        quantize.prepare_int8(source, SIZE, frames[:12], tmp_path, min_precision=1.01)
     assert list(tmp_path.glob("*.onnx")) == []
     assert not (tmp_path / models.MANIFEST_NAME).exists()
 

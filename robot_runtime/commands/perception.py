@@ -39,7 +39,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     prepare.add_argument("--frames", type=int, default=64,
                          help="frames read from the calibration source (1 in 4 held out)")
     prepare.add_argument("--min-agreement", type=float, default=0.95,
-                         help="fail below this recall/precision against float32 (IoU >= 0.5)")
+                         help="fail below this recall against float32 (IoU >= 0.5)")
+    prepare.add_argument("--min-precision", type=float, default=0.8,
+                         help="fail below this precision against float32")
     prepare.add_argument("--source", help="ONNX export to quantize (default: packaged YOLOv8s)")
     prepare.add_argument("--out", help="models directory (default $TDSP_MODELS_DIR or the "
                          "user's data directory)")
@@ -127,7 +129,8 @@ def run_prepare(args: argparse.Namespace) -> int:
         try:
             entry = quantize.prepare_int8(source, size, frames, out_dir,
                                           min_agreement=args.min_agreement, threads=args.threads,
-                                          score_margin=args.score_margin)
+                                          score_margin=args.score_margin,
+                                          min_precision=args.min_precision)
         except quantize.QuantizationError as error:
             failures.append(str(error))
             print(f"FAILED {size} px: {error}", file=sys.stderr)

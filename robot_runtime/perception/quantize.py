@@ -13,8 +13,9 @@ Why each step:
 * Activations are calibrated (MinMax, strided so memory stays bounded) on real frames, by
   default rendered HIL frames; any directory of images or a video file works.
 * The int8 model is then run next to float32 on held-out frames: each float32 detection must be
-  matched by an int8 one at IoU >= 0.5 (and vice versa), the other model's score allowed to be
-  up to ``score_margin`` (0.05) under the threshold: int8 moves scores by ~0.014 (median) and
+  matched by an int8 one at IoU >= 0.5 (recall; precision is the converse, with a looser bound),
+  the other model's score allowed to be up to ``score_margin`` (0.05) under the threshold:
+  int8 moves scores by ~0.014 (median) and
   0.045 (90th percentile) on vtest.avi, so detections right at the threshold flip either way.
   Strict (margin 0) numbers are recorded next to the gated ones. Below the configured
   agreement the model is not installed and :class:`QuantizationError` says by how much.
@@ -241,15 +242,21 @@ def measure_agreement(
 def prepare_int8(
     source: Path, input_size: int, frames: Sequence[np.ndarray], out_dir: Path,
     min_agreement: float = 0.95, threads: int = 1, score_margin: float = 0.05,
+    min_precision: float = 0.8,
 ) -> dict[str, Any]:
     """Quantize, verify and install the int8 detector for one input size.
+
+    Args:
+        min_agreement: least share of float32 detections the int8 model must reproduce.
+        min_precision: least share of int8 detections float32 must confirm. Looser, because
+            on rendered frames int8's extra boxes were people float32 scored just under the
+            threshold (0.06-0.2): against ground truth int8 had the better precision there.
 
     Returns:
         The manifest entry written (file, sha256s, size, verification).
 
     Raises:
-        QuantizationError: recall or precision against float32 below ``min_agreement``; the
-            int8 file is then removed, not installed.
+        QuantizationError: below either bound; the int8 file is then removed, not installed.
     """
     calibration, heldout = split_frames(frames)
     key = models.int8_key(input_size)
@@ -260,13 +267,14 @@ def prepare_int8(
     candidate = OnnxDetector(out_path, input_size, threads=threads)
     agreement = measure_agreement(reference, candidate, heldout, score_margin=score_margin)
     logger.info("%s: %s", key, agreement.as_dict())
-    if min(agreement.recall, agreement.precision) < min_agreement:
+    if agreement.recall < min_agreement or agreement.precision < min_precision:
         out_path.unlink(missing_ok=True)
         raise QuantizationError(
             f"int8 model at {input_size} px agrees with float32 on only recall "
             f"{agreement.recall:.1%} / precision {agreement.precision:.1%} of detections "
             f"(score margin {score_margin}) over {agreement.frames} held-out frames "
-            f"(need >= {min_agreement:.0%}); not installed"
+            f"(need recall >= {min_agreement:.0%}, precision >= {min_precision:.0%}); "
+            f"not installed"
         )
     entry = {
         "file": out_path.name,
@@ -275,7 +283,8 @@ def prepare_int8(
         "source_sha256": models.sha256_of(source),
         "input_size": input_size,
         "calibration_frames": len(calibration),
-        "verification": {**agreement.as_dict(), "iou": 0.5, "min_agreement": min_agreement},
+        "verification": {**agreement.as_dict(), "iou": 0.5, "min_agreement": min_agreement,
+                         "min_precision": min_precision},
         "seconds": round(time.monotonic() - started, 1),
         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
