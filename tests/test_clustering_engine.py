@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from robot_runtime.attributes import PersonAttributes as PA
-from robot_runtime.clustering.engine import ClusterEngine
+from robot_runtime.clustering.engine import ClusterEngine, Update
 from robot_runtime.config.clustering import ClusteringConfig
 from robot_runtime.errors import InputError
 from robot_runtime.summaries import ConsensusSummarizer
@@ -177,3 +177,20 @@ def test_bad_embedding_is_input_error() -> None:
     bad = observation(1, GREEN, track_id=1, embedding=np.array([np.nan, 1.0], np.float32))
     with pytest.raises(InputError, match="finite"):
         e.assign(bad)
+
+
+def test_apply_merge_of_a_peer() -> None:
+    from robot_runtime.types import MergeRecord
+
+    e = engine("hybrid", hybrid_threshold=5.0)  # every observation its own cluster
+    for seq in (1, 2, 3):
+        e.assign(observation(seq, GREEN, track_id=seq))
+    both_known = e.apply_merge(MergeRecord("r1:c2", "r1:c1", 5.0, "r9", 1), now=5.0)
+    assert [r.cluster_id for r in both_known.changed] == ["r1:c1"] and len(e) == 2
+    assert e.record("r1:c1").member_count == 2  # type: ignore[union-attr]
+    assert e.apply_merge(MergeRecord("r1:c2", "r1:c1", 5.0, "r9", 1), now=6.0) == Update()
+    renamed = e.apply_merge(MergeRecord("r1:c3", "r0:c7", 7.0, "r9", 2), now=7.0)
+    assert [r.cluster_id for r in renamed.changed] == ["r0:c7"]
+    assert e.resolve("r1:c3") == "r0:c7" and e.record("r0:c7").member_count == 1  # type: ignore[union-attr]
+    later = e.assign(observation(4, GREEN, track_id=3, t=10.0))
+    assert later.cluster_id == "r0:c7" and later.reason == "track"

@@ -14,7 +14,6 @@ smaller id absorbs the other, so two robots deciding the same merge agree on its
 from __future__ import annotations
 
 import logging
-import re
 from collections import OrderedDict, deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -426,56 +425,14 @@ class ClusterEngine:
         (so robots converge on the same id). Returns the survivor's record to persist (after the
         merge record itself); nothing when both already are one cluster here.
         """
-        absorbed_root, into_root = self.resolve(merge.absorbed), self.resolve(merge.into)
-        if absorbed_root == into_root:
-            return Update()
-        if absorbed_root == merge.absorbed:
-            survivor_id, victim_id = into_root, absorbed_root
-        else:
-            survivor_id, victim_id = sorted((absorbed_root, into_root))
-        victim = self._clusters.get(victim_id)
-        survivor = self._clusters.get(survivor_id)
-        if victim is None:
-            self._alias(victim_id, survivor_id)
-            return Update()
-        if survivor is None:  # the survivor is unknown here: the victim's state takes its id
-            self._clusters.pop(victim_id)
-            self._index.remove(victim_id)
-            victim.cluster_id = survivor_id
-            victim.revision += 1
-            self._clusters[survivor_id] = victim
-            for key in victim.tracks:
-                entry = self._tracks.get(key)
-                if entry is not None:
-                    entry.cluster_id = survivor_id
-            if victim_id in self._dirty:
-                self._dirty[survivor_id] = self._dirty.pop(victim_id)
-            self._alias(victim_id, survivor_id)
-            self._reindex(victim)
-            return Update(changed=(victim.record(),))
-        self._fold(survivor, victim, now)
-        return Update(changed=(survivor.record(),))
+        from robot_runtime.clustering.remote import apply_remote_merge
+
+        return apply_remote_merge(self, merge, now)
 
     def load(
         self, clusters: Sequence[ClusterRecord], members: Mapping[str, Sequence[Observation]]
     ) -> None:
         """Rebuild state from the store at start (records plus their kept observations)."""
-        from robot_runtime.clustering.remote import state_from_record
+        from robot_runtime.clustering.remote import load_records
 
-        pattern = re.compile(rf"^{re.escape(self.robot_id)}:c(\d+)$")
-        for record in sorted(clusters, key=lambda r: r.last_seen):
-            kept = sorted(members.get(record.cluster_id, ()), key=lambda o: o.t)
-            state = state_from_record(record, kept, self.config.recent_descriptions)
-            if len(self._clusters) >= self.config.max_clusters:
-                self._drop_stalest()
-            self._clusters[state.cluster_id] = state
-            self._reindex(state)
-            for obs in kept:
-                key = (obs.origin, obs.track_id)
-                self._tracks.entry(key).cluster_id = state.cluster_id
-                state.tracks.add(key)
-                self._seen.add(obs.obs_id)
-            match = pattern.match(record.cluster_id)
-            if match:
-                self._cluster_seq = max(self._cluster_seq, int(match.group(1)))
-        self._forget_evicted_tracks()
+        load_records(self, clusters, members)

@@ -6,8 +6,9 @@ apart so the engine module stays small. Pure: numpy only.
 
 from __future__ import annotations
 
+import re
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -17,7 +18,7 @@ from robot_runtime.clustering.state import ClusterState, TrackKey
 from robot_runtime.types import ClusterRecord, Description, MergeRecord, Observation
 
 if TYPE_CHECKING:
-    from robot_runtime.clustering.engine import Assignment, ClusterEngine
+    from robot_runtime.clustering.engine import Assignment, ClusterEngine, Update
 
 
 def _descriptions(members: Sequence[Observation]) -> list[Description]:
@@ -158,3 +159,63 @@ def fold_remote(
     engine._dirty.setdefault(survivor.cluster_id, now)
     engine._reindex(survivor)
     return Assignment(survivor.cluster_id, created, reason, score, (survivor.record(),), merges)
+
+
+def apply_remote_merge(engine: ClusterEngine, merge: MergeRecord, now: float) -> Update:
+    """See :meth:`ClusterEngine.apply_merge`."""
+    from robot_runtime.clustering.engine import Update
+
+    absorbed_root, into_root = engine.resolve(merge.absorbed), engine.resolve(merge.into)
+    if absorbed_root == into_root:
+        return Update()
+    if absorbed_root == merge.absorbed:
+        survivor_id, victim_id = into_root, absorbed_root
+    else:
+        survivor_id, victim_id = sorted((absorbed_root, into_root))
+    victim = engine._clusters.get(victim_id)
+    survivor = engine._clusters.get(survivor_id)
+    if victim is None:
+        engine._alias(victim_id, survivor_id)
+        return Update()
+    if survivor is None:  # the survivor is unknown here: the victim's state takes its id
+        engine._clusters.pop(victim_id)
+        engine._index.remove(victim_id)
+        victim.cluster_id = survivor_id
+        victim.revision += 1
+        engine._clusters[survivor_id] = victim
+        for key in victim.tracks:
+            entry = engine._tracks.get(key)
+            if entry is not None:
+                entry.cluster_id = survivor_id
+        if victim_id in engine._dirty:
+            engine._dirty[survivor_id] = engine._dirty.pop(victim_id)
+        engine._alias(victim_id, survivor_id)
+        engine._reindex(victim)
+        return Update(changed=(victim.record(),))
+    engine._fold(survivor, victim, now)
+    return Update(changed=(survivor.record(),))
+
+
+def load_records(
+    engine: ClusterEngine,
+    clusters: Sequence[ClusterRecord],
+    members: Mapping[str, Sequence[Observation]],
+) -> None:
+    """See :meth:`ClusterEngine.load`."""
+    pattern = re.compile(rf"^{re.escape(engine.robot_id)}:c(\d+)$")
+    for record in sorted(clusters, key=lambda r: r.last_seen):
+        kept = sorted(members.get(record.cluster_id, ()), key=lambda o: o.t)
+        state = state_from_record(record, kept, engine.config.recent_descriptions)
+        if len(engine._clusters) >= engine.config.max_clusters:
+            engine._drop_stalest()
+        engine._clusters[state.cluster_id] = state
+        engine._reindex(state)
+        for obs in kept:
+            key = (obs.origin, obs.track_id)
+            engine._tracks.entry(key).cluster_id = state.cluster_id
+            state.tracks.add(key)
+            engine._seen.add(obs.obs_id)
+        match = pattern.match(record.cluster_id)
+        if match:
+            engine._cluster_seq = max(engine._cluster_seq, int(match.group(1)))
+    engine._forget_evicted_tracks()
