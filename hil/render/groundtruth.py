@@ -44,6 +44,7 @@ class Placement:
     box: Box  # unclipped, may extend past the image
     pixels: int  # silhouette pixels, including any outside the image
     distance_m: float
+    region: Box  # the image area the sprite was pasted into (where its mask values can be)
 
 
 def bounding_box(mask: np.ndarray) -> Box | None:
@@ -62,16 +63,16 @@ def collect(id_mask: np.ndarray, placements: list[Placement]) -> list[GroundTrut
     for placement in placements:
         value = placement.index + 1
         x1, y1, x2, y2 = placement.box
-        cx1, cy1, cx2, cy2 = max(0, x1), max(0, y1), min(width, x2), min(height, y2)
-        region = id_mask[cy1:cy2, cx1:cx2] == value
+        rx1, ry1, rx2, ry2 = placement.region
+        region = id_mask[ry1:ry2, rx1:rx2] == value
         visible = int(np.count_nonzero(region))
         seen = bounding_box(region) if visible else None
         if seen is None:
             continue
-        visible_box = (seen[0] + cx1, seen[1] + cy1, seen[2] + cx1, seen[3] + cy1)
+        visible_box = (seen[0] + rx1, seen[1] + ry1, seen[2] + rx1, seen[3] + ry1)
         people.append(GroundTruthPerson(
             id=placement.person_id,
-            box=(cx1, cy1, cx2, cy2),
+            box=(max(0, x1), max(0, y1), min(width, x2), min(height, y2)),
             visible_box=visible_box,
             visible_fraction=min(1.0, visible / max(1, placement.pixels)),
             distance_m=placement.distance_m,

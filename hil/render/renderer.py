@@ -45,6 +45,8 @@ class RenderedFrame:
     t: float  # simulated time [s]
     pose: tuple[float, float, float]  # robot x [m], y [m], theta [rad]
     jpeg_quality: int = 85
+    #: (H, W) uint8 (uint16 for >= 255 people): k > 0 where ``snapshot.people[k - 1]`` is seen.
+    person_mask: np.ndarray | None = None
 
     def jpeg(self) -> bytes:
         """The frame as served by the camera: JPEG at the spec's quality."""
@@ -98,7 +100,7 @@ class Renderer:
         people = collect(id_mask, placements)
         self.effects.apply(image, robot_id, snapshot.step, robot.w)
         return RenderedFrame(image, people, robot_id, snapshot.t, (robot.x, robot.y, robot.theta),
-                             spec.jpeg_quality)
+                             spec.jpeg_quality, id_mask)
 
     # -- scene ----------------------------------------------------------------------------------
     def _draw_scene(self, snapshot: WorldSnapshot, robot: RobotState, pose: CameraPose,
@@ -182,7 +184,7 @@ class Renderer:
         full = None
         if window != (0, 0, width, rows):
             # Cut by the image border: measure the whole silhouette on a small painting.
-            small_scale = min(scale, 60.0)
+            small_scale = min(scale, 120.0)
             whole = self.painter.paint(*paint, small_scale, light)
             full = _silhouette_extent(whole, small_scale / scale, u_foot, v_foot)
         _floor_shadow(image, u_foot, v_foot, scale)
@@ -306,8 +308,13 @@ def _composite(sprite: Sprite, index: int, person_id: int, x0: int, y0: int, dis
     region = np.s_[y0 : y0 + rows, x0 : x0 + cols]
     np.copyto(image[region], sprite.bgra[:, :, :3], where=solid[:, :, None])
     id_mask[region][solid] = index + 1
-    if full is None:
-        box = (x0 + int(box_cols[0]), y0 + int(box_rows[0]),
-               x0 + int(box_cols[-1]) + 1, y0 + int(box_rows[-1]) + 1)
-        full = (box, int(np.count_nonzero(solid)))
-    return Placement(index, person_id, full[0], full[1], distance)
+    box = (x0 + int(box_cols[0]), y0 + int(box_rows[0]),
+           x0 + int(box_cols[-1]) + 1, y0 + int(box_rows[-1]) + 1)
+    pixels = int(np.count_nonzero(solid))
+    height, width = id_mask.shape
+    touches = box[0] <= 0 or box[1] <= 0 or box[2] >= width or box[3] >= height
+    if full is not None and touches:  # cut by the border: the estimate covers the rest
+        (ex1, ey1, ex2, ey2), estimate = full
+        box = (min(box[0], ex1), min(box[1], ey1), max(box[2], ex2), max(box[3], ey2))
+        pixels = max(pixels, estimate)
+    return Placement(index, person_id, box, pixels, distance, (x0, y0, x0 + cols, y0 + rows))
