@@ -58,6 +58,22 @@ def _single_insert_latency(root: Path) -> tuple[float, float, float]:
     )
 
 
+def _baseline_jitter_ms(samples: int = SINGLE_INSERTS) -> float:
+    """Wall-clock p99 [ms] of ~0.1 ms of pure Python arithmetic: the machine's own jitter.
+
+    Read the insert p99 against this: on a shared machine both are dominated by waiting for a
+    core, not by the work measured.
+    """
+    wall = []
+    for _ in range(samples):
+        start = time.perf_counter()
+        total = 0
+        for i in range(1_500):
+            total += i * i
+        wall.append(time.perf_counter() - start)
+    return float(np.percentile(wall, 99)) * 1e3
+
+
 def _batched_insert_us(root: Path) -> float:
     store = Store.open(root / "batch.sqlite", StoreConfig(), "r1")
     rng = np.random.default_rng(1)
@@ -128,6 +144,7 @@ def run() -> list[tuple[str, float, str, str]]:
             ("insert 1 observation (own transaction) p50", p50, "ms", "<= 1 ms"),
             ("insert 1 observation (own transaction) p99", p99, "ms", "<= 1 ms"),
             ("insert 1 observation, CPU time p99", cpu99, "ms", "<= 1 ms"),
+            ("baseline: 0.1 ms of pure Python, wall p99", _baseline_jitter_ms(), "ms", "jitter"),
             ("insert in batches of 500, per observation", _batched_insert_us(root), "us", "-"),
             (
                 "bytes/observation float16, no thumbnail",
