@@ -1,0 +1,213 @@
+"""Exchanges between real stores and engines over an in-process radio: convergence, idempotence,
+merge propagation, chunking, resumption, loss and reordering."""
+
+from __future__ import annotations
+
+import random
+from pathlib import Path
+
+import pytest
+
+from robot_runtime.swarm import codec
+from robot_runtime.types import MergeRecord
+from tests.clustering_fakes import PEOPLE
+from tests.swarm_robots import QueueRadio, Robot, exchange_config, partition, run, scripted
+
+
+@pytest.fixture
+def radio() -> QueueRadio:
+    return QueueRadio()
+
+
+def robots(tmp_path: Path, radio: QueueRadio, names: str, **config: object) -> list[Robot]:
+    made = [Robot(n, tmp_path, radio.attach(n), exchange_config(**config)) for n in names]
+    return made
+
+
+def assert_same_identities(fleet: list[Robot]) -> None:
+    first = fleet[0].identities()
+    for robot in fleet[1:]:
+        other = robot.identities()
+        assert set(other) == set(first), f"{robot.robot_id} holds other observations"
+        assert partition(other) == partition(first), f"{robot.robot_id} groups differently"
+        assert set(other.values()) == set(first.values()), f"{robot.robot_id}: other cluster ids"
+        assert robot.store.version_vector() == fleet[0].store.version_vector()
+
+
+def assert_no_holes(robot: Robot) -> None:
+    """Every observation an origin's vector entry claims (nothing is evicted here) is held."""
+    held = robot.identities()
+    for origin, top in robot.store.version_vector().items():
+        merges = {m.seq for m in robot.store.merges_after({origin: 0}, 10_000) if m.origin == origin}
+        for seq in range(1, top + 1):
+            assert f"{origin}:{seq}" in held or seq in merges, f"{robot.robot_id}: hole at {origin}:{seq}"
+
+
+def scripted_three(fleet: list[Robot]) -> None:
+    a, b, c = fleet
+    scripted(a, PEOPLE, ["green", "red", "black"])
+    scripted(b, PEOPLE, ["green", "gray"])
+    scripted(c, PEOPLE, ["pink", "red"])
+
+
+def test_three_robots_converge_to_the_same_identities(tmp_path: Path, radio: QueueRadio) -> None:
+    fleet = robots(tmp_path, radio, "abc")
+    scripted_three(fleet)
+    run(fleet)
+    assert_same_identities(fleet)
+    groups = partition(fleet[0].identities())
+    assert frozenset({"a:1", "a:2", "a:3", "b:1", "b:2", "b:3"}) in groups  # green, seen by a and b
+    assert frozenset({"a:4", "a:5", "a:6", "c:4", "c:5", "c:6"}) in groups  # red, seen by a and c
+    assert len(groups) == 5  # five people
+    for robot in fleet:
+        assert robot.store.stats()["observations"] == 21  # nothing duplicated
+        assert_no_holes(robot)
+        assert robot.store.integrity_errors() == []
+
+
+def test_receiving_everything_again_changes_nothing(tmp_path: Path, radio: QueueRadio) -> None:
+    a, b = robots(tmp_path, radio, "ab")
+    scripted(a, PEOPLE, ["green", "red"])
+    scripted(b, PEOPLE, ["green", "black"])
+    run([a, b])
+    before = (a.identities(), a.store.version_vector(), a.store.stats(),
+              [(r.cluster_id, r.member_count) for r in a.store.clusters()])
+    # a asks b for everything from scratch: b re-serves all of it in fresh envelopes
+    radio.inject("b", "sync", a.exchange._envelope.seal(
+        codec.SYNC_REQUEST, codec.encode_sync_request(codec.SyncRequest("b", {}))))
+    received = a.exchange.stats.observations_received
+    for _ in range(5):
+        b.tick()
+        a.tick()
+    assert a.exchange.stats.chunks_applied >= 2
+    assert a.exchange.stats.observations_received == received  # all already held
+    after = (a.identities(), a.store.version_vector(), a.store.stats(),
+             [(r.cluster_id, r.member_count) for r in a.store.clusters()])
+    assert {k: v for k, v in after[2].items() if "bytes" not in k} == \
+        {k: v for k, v in before[2].items() if "bytes" not in k}
+    assert after[0] == before[0] and after[1] == before[1] and after[3] == before[3]
+
+
+def test_a_replayed_chunk_is_dropped(tmp_path: Path, radio: QueueRadio) -> None:
+    a, b = robots(tmp_path, radio, "ab")
+    scripted(b, PEOPLE, ["green"])
+    chunks: list[bytes] = []
+    radio.filter = lambda s, r, ch, p: (chunks.append(p) if ch == "sync" and s == "b" else None) or True
+    run([a, b])
+    assert chunks
+    held = a.identities()
+    for wire in chunks:
+        radio.inject("a", "sync", wire)
+    a.tick()
+    assert a.exchange.stats.dropped.get("replayed", 0) == len(chunks)
+    assert a.identities() == held
+
+
+def test_merge_records_travel_a_to_b_to_c(tmp_path: Path, radio: QueueRadio) -> None:
+    """A cluster absorbed at a (after c already holds it) is absorbed at c, via b only."""
+    a, b, c = fleet = robots(tmp_path, radio, "abc")
+    radio.cut.add(frozenset("ac"))
+    scripted(a, PEOPLE, ["green", "black"])
+    run(fleet)
+    assert len(partition(c.identities())) == 2
+    green, black = a.engine.resolve("a:c1"), a.engine.resolve("a:c2")
+    # a decides (as its consolidation pass would) that the two are one person
+    merge = MergeRecord(black, green, a.now, "a", a.store.next_seq())
+    update = a.engine.apply_merge(merge, a.now)
+    a.store.commit(clusters=update.changed, merges=(merge, *update.merges))
+    run(fleet)
+    assert c.exchange.stats.merges_received >= 1
+    assert len(partition(c.identities())) == 1
+    assert set(c.identities().values()) == {green}
+    assert c.engine.resolve(black) == green  # the engine follows too: new data lands there
+    assert_same_identities(fleet)
+
+
+def test_chunks_stay_under_the_bound_and_a_cut_sync_resumes(tmp_path: Path, radio: QueueRadio) -> None:
+    a, b = robots(tmp_path, radio, "ab", max_message_bytes=2048)
+    for track in range(1, 13):  # 12 people x 3 views: many chunks at 2 kB
+        person = list(PEOPLE)[track % len(PEOPLE)]
+        for _ in range(3):
+            b.observe(PEOPLE[person], track_id=track, text=f"person number {track} {PEOPLE[person].upper_color}")
+    sizes: list[int] = []
+    radio.filter = lambda s, r, ch, p: sizes.append(len(p)) is None
+    for _ in range(50):  # until a has applied a few chunks, then the encounter ends
+        a.tick()
+        b.tick()
+        if a.exchange.stats.chunks_applied >= 2:
+            break
+    radio.cut.add(frozenset("ab"))
+    for _ in range(5):
+        a.tick()
+        b.tick()
+    partial = len(a.identities())
+    assert 0 < partial < 36
+    assert_no_holes(a)
+    radio.cut.clear()
+    run([a, b])
+    assert len(a.identities()) == 36
+    assert max(sizes) <= 2048
+    assert a.exchange.stats.chunks_applied >= 8
+    assert_same_identities([a, b])
+
+
+def test_lost_and_reordered_chunks_never_leave_holes(tmp_path: Path, radio: QueueRadio) -> None:
+    a, b, c = fleet = robots(tmp_path, radio, "abc", max_message_bytes=2048)
+    for robot, base in ((b, 0), (c, 100)):
+        for track in range(1, 9):
+            for _ in range(3):
+                robot.observe(PEOPLE[list(PEOPLE)[track % 5]], track_id=base + track,
+                              text=f"{robot.robot_id} person {track}")
+    rng = random.Random(7)
+    held: list[tuple[str, str, bytes]] = []
+
+    def lossy(sender: str, robot: str, channel: str, payload: bytes) -> bool:
+        if channel != "sync":
+            return True
+        if rng.random() < 0.3:
+            return False  # lost
+        held.append((robot, channel, payload))  # delivered later, shuffled
+        return False
+
+    radio.filter = lossy
+    for _ in range(40):
+        for robot in fleet:
+            robot.tick()
+        rng.shuffle(held)
+        for robot_id, channel, payload in held[: len(held) // 2 + 1]:
+            radio.inject(robot_id, channel, payload)
+        del held[: len(held) // 2 + 1]
+        for robot in fleet:
+            assert_no_holes(robot)
+    assert sum(r.exchange.stats.ranges_skipped for r in fleet) > 0  # the rule was exercised
+    radio.filter = None
+    run(fleet, ticks=400)
+    for robot in fleet:
+        assert_no_holes(robot)
+        assert robot.store.stats()["observations"] == 48
+    assert_same_identities(fleet)
+
+
+def test_robots_out_of_range_do_not_sync(tmp_path: Path, radio: QueueRadio) -> None:
+    a, b = robots(tmp_path, radio, "ab")
+    b.pose = (10.0, 0.0, 0.0)
+    scripted(a, PEOPLE, ["green"])
+    run([a, b], ticks=10, until_quiet=False)
+    assert b.identities() == {} and b.exchange.stats.syncs_requested == 0
+    assert b.exchange.in_range() == []
+    b.pose = (2.0, 0.0, 0.0)
+    run([a, b])
+    assert len(b.identities()) == 3
+
+
+def test_cooldown_limits_syncs_per_pair(tmp_path: Path, radio: QueueRadio) -> None:
+    a, b = robots(tmp_path, radio, "ab", cooldown_s=30.0)
+    scripted(a, PEOPLE, ["green"])
+    run([a, b], ticks=5, until_quiet=False)
+    assert b.exchange.stats.syncs_requested == 1
+    a.observe(PEOPLE["red"], track_id=9)
+    run([a, b], ticks=20, until_quiet=False)  # 2 s later: still cooling down
+    assert b.exchange.stats.syncs_requested == 1 and len(b.identities()) == 3
+    b.now += 30.0
+    run([a, b], ticks=5, until_quiet=False)
+    assert b.exchange.stats.syncs_requested == 2 and len(b.identities()) == 4
