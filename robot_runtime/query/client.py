@@ -65,8 +65,8 @@ class QueryClient:
         if not isinstance(message, dict):
             raise ProtocolError(f"server sent {type(message).__name__}, expected an object")
         if "error" in message:
-            error = message["error"] if isinstance(message["error"], dict) else {}
-            raise RemoteError(int(error.get("code", 0)), str(error.get("message", "?")))
+            failure = message["error"] if isinstance(message["error"], dict) else {}
+            raise RemoteError(int(failure.get("code", 0)), str(failure.get("message", "?")))
         return message.get("result")
 
     def _read_line(self, sock: socket.socket) -> bytes:

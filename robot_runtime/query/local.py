@@ -20,7 +20,7 @@ def load_embedder(config: EmbedderConfig) -> Embedder:
         module = importlib.import_module("robot_runtime.perception.embedder")
     except ImportError as error:
         raise ModelError(f"sentence embedder unavailable: {error}") from None
-    return module.MiniLmEmbedder.from_config(config)  # type: ignore[no-any-return]
+    return module.MiniLmEmbedder.from_config(config)
 
 
 def local_engine(source: ClusterSource, config_path: str | None = None) -> QueryEngine:
