@@ -66,7 +66,7 @@ def in_front(a: Footprint, b: Footprint) -> bool | None:
     ta, tb = ray_entry(a.polygon, angle), ray_entry(b.polygon, angle)
     if math.isinf(ta) and math.isinf(tb):
         return a.distance < b.distance
-    return ta < tb
+    return bool(ta < tb)
 
 
 def paint_order(footprints: list[Footprint], exact: list[bool]) -> list[int]:
