@@ -203,3 +203,21 @@ def test_query_with_socat(served: tuple) -> None:
     assert time.monotonic() - started < 10
     reply = json.loads(output.splitlines()[0])
     assert reply["result"][0]["cluster_id"] == clusters["black"]
+
+
+def test_a_trickling_client_is_dropped(served: tuple) -> None:
+    """One byte at a time, each within the idle timeout, never completing a line."""
+    server = served[0]
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as sock:
+        sock.connect(str(server.path))
+        closed = False
+        for _ in range(40):  # up to 4 s; the server's timeout is 0.5 s
+            try:
+                sock.sendall(b"{")
+            except (BrokenPipeError, ConnectionResetError):
+                closed = True
+                break
+            time.sleep(0.1)
+        assert closed
+    with QueryClient(server.path) as client:
+        assert client.call("health")["ok"]

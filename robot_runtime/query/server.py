@@ -21,6 +21,7 @@ import os
 import socket
 import stat
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -210,11 +211,16 @@ class QueryServer:
             self._slots.release()
 
     def _conversation(self, client: socket.socket) -> None:
+        """Serve request lines; a line trickling in for longer than ``client_timeout_s`` (a
+        slow-loris client holding a slot) is dropped like a silent client."""
         buffer = b""
+        started = 0.0  # when the pending partial line began
         while not self._stop.is_set():
             chunk = client.recv(65_536)
             if not chunk:
                 return
+            if not buffer:
+                started = time.monotonic()
             buffer += chunk
             while b"\n" in buffer:
                 line, buffer = buffer.split(b"\n", 1)
@@ -223,9 +229,12 @@ class QueryServer:
                     return
                 if line.strip():
                     self._answer(client, line)
+                started = time.monotonic()
             if len(buffer) > self.max_request_bytes:
                 self._refuse_large(client, len(buffer))
                 return
+            if buffer and time.monotonic() - started > self.client_timeout_s:
+                raise TimeoutError("request line not completed in time")
 
     def _answer(self, client: socket.socket, line: bytes) -> None:
         self.counters["requests"] += 1
