@@ -89,30 +89,52 @@ def exchange_config(**overrides: object) -> ExchangeConfig:
 class Robot:
     """One robot's store, engine, sink and exchange."""
 
-    def __init__(self, robot_id: str, data_dir: Path, transport: PeerTransport,
-                 config: ExchangeConfig | None = None, key: bytes = KEY,
-                 pose: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+    def __init__(
+        self,
+        robot_id: str,
+        data_dir: Path,
+        transport: PeerTransport,
+        config: ExchangeConfig | None = None,
+        key: bytes = KEY,
+        pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    ) -> None:
         self.robot_id = robot_id
         self.now = 0.0
         self.pose = pose
         self.store = Store.open(data_dir / f"{robot_id}.db", StoreConfig(), robot_id)
-        self.engine = ClusterEngine(ClusteringConfig(), robot_id, bag_embed, ConsensusSummarizer(),
-                                    summary_debounce_s=0.0, next_seq=self.store.next_seq)
+        self.engine = ClusterEngine(
+            ClusteringConfig(),
+            robot_id,
+            bag_embed,
+            ConsensusSummarizer(),
+            summary_debounce_s=0.0,
+            next_seq=self.store.next_seq,
+        )
         self.status = DaemonStatus()
         self.sink = SwarmSink(self.store, self.engine, lambda: self.now, self.status)
         self.config = config or exchange_config()
         envelope = Envelope(key, robot_id, 0, self.config.max_message_bytes)
-        self.exchange = Exchange(self.config, envelope, transport, self.store, self.sink,
-                                 lambda: self.pose)
+        self.exchange = Exchange(
+            self.config, envelope, transport, self.store, self.sink, lambda: self.pose
+        )
 
     def observe(self, attributes: PersonAttributes, track_id: int, text: str | None = None) -> str:
         """One scripted observation through the engine into the store; its cluster id."""
         self.now += 1.0
-        obs = observation(self.store.next_seq(), attributes, track_id=track_id,
-                          origin=self.robot_id, t=self.now, text=text)
+        obs = observation(
+            self.store.next_seq(),
+            attributes,
+            track_id=track_id,
+            origin=self.robot_id,
+            t=self.now,
+            text=text,
+        )
         assignment = self.engine.assign(obs)
-        self.store.commit(observations=[(obs, assignment.cluster_id)],
-                          clusters=assignment.changed, merges=assignment.merges)
+        self.store.commit(
+            observations=[(obs, assignment.cluster_id)],
+            clusters=assignment.changed,
+            merges=assignment.merges,
+        )
         return assignment.cluster_id
 
     def tick(self, dt: float = 0.1) -> None:
@@ -156,8 +178,13 @@ def run(robots: Iterable[Robot], ticks: int = 200, until_quiet: bool = True) -> 
     return ticks
 
 
-def scripted(robot: Robot, people: dict[str, PersonAttributes], names: Iterable[str],
-             views: int = 3, track_base: int = 0) -> None:
+def scripted(
+    robot: Robot,
+    people: dict[str, PersonAttributes],
+    names: Iterable[str],
+    views: int = 3,
+    track_base: int = 0,
+) -> None:
     """``views`` observations of each named person, one track per person."""
     for i, name in enumerate(names, 1):
         for _ in range(views):

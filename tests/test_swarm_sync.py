@@ -38,9 +38,13 @@ def assert_no_holes(robot: Robot) -> None:
     """Every observation an origin's vector entry claims (nothing is evicted here) is held."""
     held = robot.identities()
     for origin, top in robot.store.version_vector().items():
-        merges = {m.seq for m in robot.store.merges_after({origin: 0}, 10_000) if m.origin == origin}
+        merges = {
+            m.seq for m in robot.store.merges_after({origin: 0}, 10_000) if m.origin == origin
+        }
         for seq in range(1, top + 1):
-            assert f"{origin}:{seq}" in held or seq in merges, f"{robot.robot_id}: hole at {origin}:{seq}"
+            assert f"{origin}:{seq}" in held or seq in merges, (
+                f"{robot.robot_id}: hole at {origin}:{seq}"
+            )
 
 
 def scripted_three(fleet: list[Robot]) -> None:
@@ -70,21 +74,35 @@ def test_receiving_everything_again_changes_nothing(tmp_path: Path, radio: Queue
     scripted(a, PEOPLE, ["green", "red"])
     scripted(b, PEOPLE, ["green", "black"])
     run([a, b])
-    before = (a.identities(), a.store.version_vector(), a.store.stats(),
-              [(r.cluster_id, r.member_count) for r in a.store.clusters()])
+    before = (
+        a.identities(),
+        a.store.version_vector(),
+        a.store.stats(),
+        [(r.cluster_id, r.member_count) for r in a.store.clusters()],
+    )
     # a asks b for everything from scratch: b re-serves all of it in fresh envelopes
-    radio.inject("b", "sync", a.exchange._envelope.seal(
-        codec.SYNC_REQUEST, codec.encode_sync_request(codec.SyncRequest("b", {}))))
+    radio.inject(
+        "b",
+        "sync",
+        a.exchange._envelope.seal(
+            codec.SYNC_REQUEST, codec.encode_sync_request(codec.SyncRequest("b", {}))
+        ),
+    )
     received = a.exchange.stats.observations_received
     for _ in range(5):
         b.tick()
         a.tick()
     assert a.exchange.stats.chunks_applied >= 2
     assert a.exchange.stats.observations_received == received  # all already held
-    after = (a.identities(), a.store.version_vector(), a.store.stats(),
-             [(r.cluster_id, r.member_count) for r in a.store.clusters()])
-    assert {k: v for k, v in after[2].items() if "bytes" not in k} == \
-        {k: v for k, v in before[2].items() if "bytes" not in k}
+    after = (
+        a.identities(),
+        a.store.version_vector(),
+        a.store.stats(),
+        [(r.cluster_id, r.member_count) for r in a.store.clusters()],
+    )
+    assert {k: v for k, v in after[2].items() if "bytes" not in k} == {
+        k: v for k, v in before[2].items() if "bytes" not in k
+    }
     assert after[0] == before[0] and after[1] == before[1] and after[3] == before[3]
 
 
@@ -92,7 +110,9 @@ def test_a_replayed_chunk_is_dropped(tmp_path: Path, radio: QueueRadio) -> None:
     a, b = robots(tmp_path, radio, "ab")
     scripted(b, PEOPLE, ["green"])
     chunks: list[bytes] = []
-    radio.filter = lambda s, r, ch, p: (chunks.append(p) if ch == "sync" and s == "b" else None) or True
+    radio.filter = lambda s, r, ch, p: (
+        (chunks.append(p) if ch == "sync" and s == "b" else None) or True
+    )
     run([a, b])
     assert chunks
     held = a.identities()
@@ -123,12 +143,18 @@ def test_merge_records_travel_a_to_b_to_c(tmp_path: Path, radio: QueueRadio) -> 
     assert_same_identities(fleet)
 
 
-def test_chunks_stay_under_the_bound_and_a_cut_sync_resumes(tmp_path: Path, radio: QueueRadio) -> None:
+def test_chunks_stay_under_the_bound_and_a_cut_sync_resumes(
+    tmp_path: Path, radio: QueueRadio
+) -> None:
     a, b = robots(tmp_path, radio, "ab", max_message_bytes=2048)
     for track in range(1, 13):  # 12 people x 3 views: many chunks at 2 kB
         person = list(PEOPLE)[track % len(PEOPLE)]
         for _ in range(3):
-            b.observe(PEOPLE[person], track_id=track, text=f"person number {track} {PEOPLE[person].upper_color}")
+            b.observe(
+                PEOPLE[person],
+                track_id=track,
+                text=f"person number {track} {PEOPLE[person].upper_color}",
+            )
     sizes: list[int] = []
     radio.filter = lambda s, r, ch, p: sizes.append(len(p)) is None
     for _ in range(50):  # until a has applied a few chunks, then the encounter ends
@@ -156,8 +182,11 @@ def test_lost_and_reordered_chunks_never_leave_holes(tmp_path: Path, radio: Queu
     for robot, base in ((b, 0), (c, 100)):
         for track in range(1, 9):
             for _ in range(3):
-                robot.observe(PEOPLE[list(PEOPLE)[track % 5]], track_id=base + track,
-                              text=f"{robot.robot_id} person {track}")
+                robot.observe(
+                    PEOPLE[list(PEOPLE)[track % 5]],
+                    track_id=base + track,
+                    text=f"{robot.robot_id} person {track}",
+                )
     rng = random.Random(7)
     held: list[tuple[str, str, bytes]] = []
 

@@ -5,6 +5,10 @@ cluster goes through the clustering engine's ``merge_remote`` (the same similari
 cannot-link rules as local clustering), a received merge record through ``apply_merge``, and
 every decision is persisted in one store transaction. It runs on the identity thread, the one
 that owns the engine and writes the store.
+
+Received data whose embeddings do not have the size of this robot's (a peer with another
+embedder) is refused with :class:`InputError` before the engine sees it; the exchange counts it
+and does not mark its range as held.
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ from pathlib import Path
 from robot_runtime.clustering.engine import ClusterEngine
 from robot_runtime.config.exchange import ExchangeConfig
 from robot_runtime.daemon.status import DaemonStatus
-from robot_runtime.errors import ConfigError
+from robot_runtime.errors import ConfigError, InputError
 from robot_runtime.swarm.auth import Envelope
 from robot_runtime.swarm.sync import Exchange, QueryHandler
 from robot_runtime.swarm.transports import open_transport
@@ -28,25 +32,46 @@ logger = logging.getLogger(__name__)
 
 
 class SwarmSink:
-    def __init__(self, store: Store, engine: ClusterEngine, now: Callable[[], float],
-                 status: DaemonStatus) -> None:
+    def __init__(
+        self, store: Store, engine: ClusterEngine, now: Callable[[], float], status: DaemonStatus
+    ) -> None:
         self._store = store
         self._engine = engine
         self._now = now
         self._status = status
+        self._dim: int | None = None  # embedding size [floats], learned from the engine
+
+    def _check_dims(self, cluster: ClusterRecord, observations: Sequence[Observation]) -> None:
+        if self._dim is None:
+            self._dim = next((r.embedding.size for r in self._engine.records()[:1]), None)
+        sizes = {cluster.embedding.size} | {o.embedding.size for o in observations}
+        expected = self._dim if self._dim is not None else cluster.embedding.size
+        if sizes != {expected}:
+            raise InputError(
+                f"remote cluster {cluster.cluster_id}: embedding sizes {sorted(sizes)}, "
+                f"this robot uses {expected}"
+            )
+        self._dim = expected
 
     def apply_remote(self, cluster: ClusterRecord, observations: Sequence[Observation]) -> None:
+        """Fold a peer's cluster and its new members in, and persist the decision."""
+        self._check_dims(cluster, observations)
         assignment = self._engine.merge_remote(cluster, observations, self._now())
-        self._store.commit(observations=[(o, assignment.cluster_id) for o in observations],
-                           clusters=assignment.changed, merges=assignment.merges)
+        self._store.commit(
+            observations=[(o, assignment.cluster_id) for o in observations],
+            clusters=assignment.changed,
+            merges=assignment.merges,
+        )
         self._status.count("remote_observations", len(observations))
 
     def apply_remote_merge(self, merge: MergeRecord) -> None:
+        """Apply a peer's merge record to engine and store (idempotent)."""
         update = self._engine.apply_merge(merge, self._now())
         self._store.commit(clusters=update.changed, merges=(merge, *update.merges))
         self._status.count("remote_merges")
 
     def note_version(self, origin: str, seq: int) -> None:
+        """Record that ``origin``'s events up to ``seq`` are held."""
         self._store.advance_origin(origin, seq)
 
 
@@ -61,9 +86,16 @@ def read_swarm_key(path: Path) -> bytes:
     return key
 
 
-def build_exchange(config: ExchangeConfig, robot_id: str, data_dir: Path, store: Store,
-                   sink: SwarmSink, pose: Callable[[], tuple[float, float, float]],
-                   query_handler: QueryHandler | None, counter_start: int | None = None) -> Exchange:
+def build_exchange(
+    config: ExchangeConfig,
+    robot_id: str,
+    data_dir: Path,
+    store: Store,
+    sink: SwarmSink,
+    pose: Callable[[], tuple[float, float, float]],
+    query_handler: QueryHandler | None,
+    counter_start: int | None = None,
+) -> Exchange:
     key = read_swarm_key(data_dir / config.swarm_key_file)
     start = counter_start if counter_start is not None else time.time_ns() // 1000
     envelope = Envelope(key, robot_id, start, config.max_message_bytes)

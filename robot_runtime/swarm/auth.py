@@ -56,7 +56,9 @@ class DropReason(ProtocolError):
 
 
 def _derive(key: bytes, info: str) -> bytes:
-    return HKDF(algorithm=hashes.SHA256(), length=32, salt=b"tdsp-swarm", info=info.encode()).derive(key)
+    return HKDF(
+        algorithm=hashes.SHA256(), length=32, salt=b"tdsp-swarm", info=info.encode()
+    ).derive(key)
 
 
 class ReplayWindow:
@@ -71,7 +73,9 @@ class ReplayWindow:
         highest, bitmap = self._state.get(sender, (-1, 0))
         if counter > highest:
             shift = counter - highest
-            bitmap = ((bitmap << shift) | 1) & ((1 << REPLAY_WINDOW) - 1) if shift < REPLAY_WINDOW else 1
+            bitmap = (
+                ((bitmap << shift) | 1) & ((1 << REPLAY_WINDOW) - 1) if shift < REPLAY_WINDOW else 1
+            )
             highest = counter
         else:
             offset = highest - counter
@@ -88,10 +92,18 @@ class ReplayWindow:
 class Envelope:
     """Seals outgoing and opens incoming messages for one robot of the swarm."""
 
-    def __init__(self, swarm_key: bytes, sender: str, counter_start: int,
-                 max_message_bytes: int, max_peers: int = 64) -> None:
+    def __init__(
+        self,
+        swarm_key: bytes,
+        sender: str,
+        counter_start: int,
+        max_message_bytes: int,
+        max_peers: int = 64,
+    ) -> None:
         if len(swarm_key) < MIN_KEY_BYTES:
-            raise ConfigError(f"swarm key: at least {MIN_KEY_BYTES} bytes needed, got {len(swarm_key)}")
+            raise ConfigError(
+                f"swarm key: at least {MIN_KEY_BYTES} bytes needed, got {len(swarm_key)}"
+            )
         self._key = swarm_key
         self._mac_key = _derive(swarm_key, "mac")
         self._sender = sender
@@ -120,7 +132,9 @@ class Envelope:
         nonce = self._counter.to_bytes(12, "big")
         ciphertext = self._cipher(self._sender).encrypt(nonce, body, self._sender.encode())
         header = [MAGIC, PROTOCOL_VERSION, self._sender, self._counter, kind, ciphertext]
-        tag = hmac.new(self._mac_key, msgpack.packb(header, use_bin_type=True), hashlib.sha256).digest()
+        tag = hmac.new(
+            self._mac_key, msgpack.packb(header, use_bin_type=True), hashlib.sha256
+        ).digest()
         wire = msgpack.packb([*header, tag], use_bin_type=True)
         if len(wire) > self._max_bytes:
             raise ProtocolError(f"message of {len(wire)} bytes exceeds {self._max_bytes}")
@@ -131,19 +145,32 @@ class Envelope:
         if len(wire) > self._max_bytes:
             raise DropReason("oversized", f"{len(wire)} bytes")
         try:
-            fields = msgpack.unpackb(wire, raw=False, max_array_len=8, max_map_len=0,
-                                     max_str_len=256, max_bin_len=len(wire))
+            fields = msgpack.unpackb(
+                wire,
+                raw=False,
+                max_array_len=8,
+                max_map_len=0,
+                max_str_len=256,
+                max_bin_len=len(wire),
+            )
         except Exception as error:  # msgpack raises several unrelated types
             raise DropReason("malformed", type(error).__name__) from None
         if not isinstance(fields, list) or len(fields) != 7 or fields[0] != MAGIC:
             raise DropReason("malformed", "not a TD-SP envelope")
         _, version, sender, counter, kind, ciphertext, tag = fields
-        if not (isinstance(sender, str) and 0 < len(sender) <= 80 and isinstance(counter, int)
-                and isinstance(kind, int) and isinstance(ciphertext, bytes) and isinstance(tag, bytes)
-                and isinstance(version, int)):
+        if not (
+            isinstance(sender, str)
+            and 0 < len(sender) <= 80
+            and isinstance(counter, int)
+            and isinstance(kind, int)
+            and isinstance(ciphertext, bytes)
+            and isinstance(tag, bytes)
+            and isinstance(version, int)
+        ):
             raise DropReason("malformed", "bad envelope fields")
-        expected = hmac.new(self._mac_key, msgpack.packb(fields[:6], use_bin_type=True),
-                            hashlib.sha256).digest()
+        expected = hmac.new(
+            self._mac_key, msgpack.packb(fields[:6], use_bin_type=True), hashlib.sha256
+        ).digest()
         if not hmac.compare_digest(expected, tag):
             raise DropReason("unauthenticated")
         if version != PROTOCOL_VERSION:
@@ -153,7 +180,9 @@ class Envelope:
         if not 0 <= counter < 1 << 95:
             raise DropReason("malformed", "counter out of range")
         try:
-            body = self._cipher(sender).decrypt(counter.to_bytes(12, "big"), ciphertext, sender.encode())
+            body = self._cipher(sender).decrypt(
+                counter.to_bytes(12, "big"), ciphertext, sender.encode()
+            )
         except InvalidTag:
             raise DropReason("unauthenticated", "ciphertext") from None
         if not self._replay.accept(sender, counter):

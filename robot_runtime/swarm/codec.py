@@ -34,8 +34,13 @@ from robot_runtime.errors import ProtocolError
 from robot_runtime.types import ClusterRecord, MergeRecord, Observation
 
 ANNOUNCE, SYNC_REQUEST, SYNC_CHUNK, QUERY, ANSWER = 1, 2, 3, 4, 5
-KINDS = {ANNOUNCE: "announce", SYNC_REQUEST: "sync_request", SYNC_CHUNK: "sync_chunk",
-         QUERY: "query", ANSWER: "answer"}
+KINDS = {
+    ANNOUNCE: "announce",
+    SYNC_REQUEST: "sync_request",
+    SYNC_CHUNK: "sync_chunk",
+    QUERY: "query",
+    ANSWER: "answer",
+}
 
 MAX_ID = 80  # characters in a robot, observation or cluster id
 MAX_TEXT = 1_000  # characters in a description or summary
@@ -52,8 +57,13 @@ def unpack(data: bytes, max_items: int = 100_000) -> dict[str, Any]:
     """Decode a msgpack map with bounded container sizes; anything else is a ProtocolError."""
     try:
         body = msgpack.unpackb(
-            data, raw=False, strict_map_key=True, max_array_len=max_items,
-            max_map_len=max_items, max_str_len=len(data), max_bin_len=len(data),
+            data,
+            raw=False,
+            strict_map_key=True,
+            max_array_len=max_items,
+            max_map_len=max_items,
+            max_str_len=len(data),
+            max_bin_len=len(data),
         )
     except Exception as error:  # msgpack raises several unrelated types
         raise ProtocolError(f"undecodable body: {type(error).__name__}") from None
@@ -63,6 +73,7 @@ def unpack(data: bytes, max_items: int = 100_000) -> dict[str, Any]:
 
 
 # --- field checks ---------------------------------------------------------------------------
+
 
 def _field(body: Mapping[str, Any], key: str, kind: type | tuple[type, ...]) -> Any:
     if key not in body:
@@ -131,12 +142,21 @@ def decode_version_vector(value: Any) -> dict[str, int]:
 
 # --- records --------------------------------------------------------------------------------
 
+
 def encode_observation(obs: Observation, cluster_id: str, with_thumbnail: bool) -> dict[str, Any]:
     return {
-        "id": obs.obs_id, "o": obs.origin, "s": obs.seq, "tr": obs.track_id, "t": obs.t,
-        "f": obs.frame, "b": [float(v) for v in obs.box], "x": obs.text,
-        "a": obs.attributes.to_dict(), "e": encode_embedding(obs.embedding),
-        "c": obs.confidence, "cl": cluster_id,
+        "id": obs.obs_id,
+        "o": obs.origin,
+        "s": obs.seq,
+        "tr": obs.track_id,
+        "t": obs.t,
+        "f": obs.frame,
+        "b": [float(v) for v in obs.box],
+        "x": obs.text,
+        "a": obs.attributes.to_dict(),
+        "e": encode_embedding(obs.embedding),
+        "c": obs.confidence,
+        "cl": cluster_id,
         "th": obs.thumbnail if with_thumbnail and obs.thumbnail else None,
     }
 
@@ -156,23 +176,39 @@ def decode_observation(body: Any) -> tuple[Observation, str]:
     except ValueError as error:
         raise ProtocolError(f"observation attributes: {error}") from None
     thumbnail = body.get("th")
-    if thumbnail is not None and (not isinstance(thumbnail, bytes) or len(thumbnail) > MAX_THUMBNAIL):
+    if thumbnail is not None and (
+        not isinstance(thumbnail, bytes) or len(thumbnail) > MAX_THUMBNAIL
+    ):
         raise ProtocolError("observation: thumbnail must be JPEG bytes within bounds")
     track_id = _field(body, "tr", int)
     obs = Observation(
-        obs_id=obs_id, origin=origin, seq=seq, track_id=track_id, t=_number(body, "t"),
-        frame=_count(body, "f"), box=(box[0], box[1], box[2], box[3]), text=_text(body, "x"),
-        attributes=attributes, embedding=decode_embedding(body.get("e")),
-        confidence=_number(body, "c"), thumbnail=thumbnail,
+        obs_id=obs_id,
+        origin=origin,
+        seq=seq,
+        track_id=track_id,
+        t=_number(body, "t"),
+        frame=_count(body, "f"),
+        box=(box[0], box[1], box[2], box[3]),
+        text=_text(body, "x"),
+        attributes=attributes,
+        embedding=decode_embedding(body.get("e")),
+        confidence=_number(body, "c"),
+        thumbnail=thumbnail,
     )
     return obs, _ident(body, "cl")
 
 
 def encode_cluster(record: ClusterRecord) -> dict[str, Any]:
     return {
-        "id": record.cluster_id, "x": record.summary, "e": encode_embedding(record.embedding),
-        "v": record.attribute_votes, "n": record.member_count, "t0": record.first_seen,
-        "t1": record.last_seen, "r": sorted(record.robots), "rev": record.revision,
+        "id": record.cluster_id,
+        "x": record.summary,
+        "e": encode_embedding(record.embedding),
+        "v": record.attribute_votes,
+        "n": record.member_count,
+        "t0": record.first_seen,
+        "t1": record.last_seen,
+        "r": sorted(record.robots),
+        "rev": record.revision,
     }
 
 
@@ -190,13 +226,20 @@ def decode_cluster(body: Any) -> ClusterRecord:
                 raise ProtocolError("cluster: bad attribute vote")
             clean_votes[key][value] = float(weight)
     robots = _field(body, "r", list)
-    if len(robots) > MAX_ORIGINS or not all(isinstance(r, str) and 0 < len(r) <= MAX_ID for r in robots):
+    if len(robots) > MAX_ORIGINS or not all(
+        isinstance(r, str) and 0 < len(r) <= MAX_ID for r in robots
+    ):
         raise ProtocolError("cluster: bad robot list")
     return ClusterRecord(
-        cluster_id=_ident(body, "id"), summary=_text(body, "x"),
-        embedding=decode_embedding(body.get("e")), attribute_votes=clean_votes,
-        member_count=_count(body, "n"), first_seen=_number(body, "t0"),
-        last_seen=_number(body, "t1"), robots=frozenset(robots), revision=_count(body, "rev"),
+        cluster_id=_ident(body, "id"),
+        summary=_text(body, "x"),
+        embedding=decode_embedding(body.get("e")),
+        attribute_votes=clean_votes,
+        member_count=_count(body, "n"),
+        first_seen=_number(body, "t0"),
+        last_seen=_number(body, "t1"),
+        robots=frozenset(robots),
+        revision=_count(body, "rev"),
     )
 
 
@@ -207,11 +250,17 @@ def encode_merge(merge: MergeRecord) -> dict[str, Any]:
 def decode_merge(body: Any) -> MergeRecord:
     if not isinstance(body, dict):
         raise ProtocolError("merge: expected a map")
-    return MergeRecord(absorbed=_ident(body, "a"), into=_ident(body, "i"), t=_number(body, "t"),
-                       origin=_ident(body, "o"), seq=_count(body, "s"))
+    return MergeRecord(
+        absorbed=_ident(body, "a"),
+        into=_ident(body, "i"),
+        t=_number(body, "t"),
+        origin=_ident(body, "o"),
+        seq=_count(body, "s"),
+    )
 
 
 # --- message bodies -------------------------------------------------------------------------
+
 
 @dataclass(frozen=True, slots=True)
 class Announce:
@@ -244,8 +293,10 @@ def decode_announce(data: bytes) -> Announce:
     pose = _field(body, "pose", list)
     if len(pose) != 3 or not all(isinstance(v, int | float) and math.isfinite(v) for v in pose):
         raise ProtocolError("announce: pose must be 3 finite numbers")
-    return Announce(pose=(float(pose[0]), float(pose[1]), float(pose[2])),
-                    vector=decode_version_vector(body.get("vv")))
+    return Announce(
+        pose=(float(pose[0]), float(pose[1]), float(pose[2])),
+        vector=decode_version_vector(body.get("vv")),
+    )
 
 
 def encode_sync_request(message: SyncRequest) -> bytes:
@@ -257,10 +308,24 @@ def decode_sync_request(data: bytes) -> SyncRequest:
     return SyncRequest(to=_ident(body, "to"), vector=decode_version_vector(body.get("vv")))
 
 
-def encode_chunk_parts(to: str, ranges: Mapping[str, tuple[int, int]], observations: list[dict],
-                       clusters: list[dict], merges: list[dict], last: bool) -> bytes:
-    return pack({"to": to, "ranges": {o: list(r) for o, r in ranges.items()}, "obs": observations,
-                 "clusters": clusters, "merges": merges, "last": last})
+def encode_chunk_parts(
+    to: str,
+    ranges: Mapping[str, tuple[int, int]],
+    observations: list[dict],
+    clusters: list[dict],
+    merges: list[dict],
+    last: bool,
+) -> bytes:
+    return pack(
+        {
+            "to": to,
+            "ranges": {o: list(r) for o, r in ranges.items()},
+            "obs": observations,
+            "clusters": clusters,
+            "merges": merges,
+            "last": last,
+        }
+    )
 
 
 def decode_sync_chunk(data: bytes) -> SyncChunk:
@@ -270,9 +335,13 @@ def decode_sync_chunk(data: bytes) -> SyncChunk:
         raise ProtocolError("sync chunk: too many ranges")
     ranges: dict[str, tuple[int, int]] = {}
     for origin, span in ranges_raw.items():
-        if (not isinstance(origin, str) or not isinstance(span, list) or len(span) != 2
-                or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in span)
-                or span[0] > span[1]):
+        if (
+            not isinstance(origin, str)
+            or not isinstance(span, list)
+            or len(span) != 2
+            or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in span)
+            or span[0] > span[1]
+        ):
             raise ProtocolError("sync chunk: bad range")
         ranges[origin] = (span[0], span[1])
     observations = [decode_observation(item) for item in _field(body, "obs", list)]
@@ -286,9 +355,12 @@ def decode_sync_chunk(data: bytes) -> SyncChunk:
         if span is None or not span[0] < merge.seq <= span[1]:
             raise ProtocolError("sync chunk: merge outside its range")
     return SyncChunk(
-        to=_ident(body, "to"), ranges=ranges, observations=observations,
+        to=_ident(body, "to"),
+        ranges=ranges,
+        observations=observations,
         clusters=[decode_cluster(item) for item in _field(body, "clusters", list)],
-        merges=merges, last=bool(_field(body, "last", bool)),
+        merges=merges,
+        last=bool(_field(body, "last", bool)),
     )
 
 
@@ -329,11 +401,17 @@ def decode_answer(data: bytes) -> Answer:
         if not isinstance(item, dict):
             raise ProtocolError("answer: result must be a map")
         thumbnail = item.get("thumbnail")
-        if thumbnail is not None and (not isinstance(thumbnail, bytes) or len(thumbnail) > MAX_THUMBNAIL):
+        if thumbnail is not None and (
+            not isinstance(thumbnail, bytes) or len(thumbnail) > MAX_THUMBNAIL
+        ):
             raise ProtocolError("answer: bad thumbnail")
-        results.append({
-            "cluster_id": _ident(item, "cluster_id"), "summary": _text(item, "summary"),
-            "score": _number(item, "score"), "members": _count(item, "members"),
-            "thumbnail": thumbnail,
-        })
+        results.append(
+            {
+                "cluster_id": _ident(item, "cluster_id"),
+                "summary": _text(item, "summary"),
+                "score": _number(item, "score"),
+                "members": _count(item, "members"),
+                "thumbnail": thumbnail,
+            }
+        )
     return Answer(qid=_ident(body, "qid"), to=_ident(body, "to"), results=results)

@@ -20,11 +20,19 @@ class RobotAnswer:
     results: list[dict[str, Any]]
 
 
-def ask_swarm(envelope: Envelope, transport: PeerTransport, text: str, k: int, timeout_s: float,
-              max_robots: int = 256) -> list[RobotAnswer]:
+def ask_swarm(
+    envelope: Envelope,
+    transport: PeerTransport,
+    text: str,
+    k: int,
+    timeout_s: float,
+    max_robots: int = 256,
+) -> list[RobotAnswer]:
     """Send one query and collect answers until ``timeout_s`` (one answer kept per robot)."""
     qid = uuid.uuid4().hex[:16]
-    transport.send("query", envelope.seal(codec.QUERY, codec.encode_query(codec.Query(qid, text, k))))
+    transport.send(
+        "query", envelope.seal(codec.QUERY, codec.encode_query(codec.Query(qid, text, k)))
+    )
     answers: dict[str, RobotAnswer] = {}
     deadline = time.monotonic() + timeout_s
     while (left := deadline - time.monotonic()) > 0 and len(answers) < max_robots:

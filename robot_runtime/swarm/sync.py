@@ -24,10 +24,11 @@ import math
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any, Protocol
 
 from robot_runtime.config.exchange import ExchangeConfig
-from robot_runtime.errors import ProtocolError
+from robot_runtime.errors import ProtocolError, TdspError
 from robot_runtime.ports import PeerTransport
 from robot_runtime.swarm import codec
 from robot_runtime.swarm.auth import DropReason, Envelope
@@ -35,18 +36,26 @@ from robot_runtime.types import ClusterRecord, MergeRecord, Observation
 
 logger = logging.getLogger(__name__)
 
-CHANNEL_OF_KIND = {codec.ANNOUNCE: "announce", codec.SYNC_REQUEST: "sync",
-                   codec.SYNC_CHUNK: "sync", codec.QUERY: "query", codec.ANSWER: "query"}
+CHANNEL_OF_KIND = {
+    codec.ANNOUNCE: "announce",
+    codec.SYNC_REQUEST: "sync",
+    codec.SYNC_CHUNK: "sync",
+    codec.QUERY: "query",
+    codec.ANSWER: "query",
+}
 FAR = 1 << 62  # a sequence beyond any real one: "nothing after this" in a restricted vector
 CHUNK_MARGIN = 512  # envelope overhead reserved in each chunk [bytes]
 FETCH_LIMIT = 256  # events read from the store per origin per chunk
+REQUESTS_PER_TICK = 4  # sync requests sent per tick at most (an announce flood cannot amplify)
 
 
 class ExchangeStore(Protocol):
     """What the exchange reads from the robot's store."""
 
     def version_vector(self) -> dict[str, int]: ...
-    def observations_after(self, vector: Mapping[str, int], limit: int) -> list[tuple[Observation, str]]: ...
+    def observations_after(
+        self, vector: Mapping[str, int], limit: int
+    ) -> list[tuple[Observation, str]]: ...
     def merges_after(self, vector: Mapping[str, int], limit: int) -> list[MergeRecord]: ...
     def get_cluster(self, cluster_id: str) -> ClusterRecord | None: ...
     def has_observation(self, obs_id: str) -> bool: ...
@@ -83,7 +92,10 @@ class ExchangeStats:
         self.dropped[reason] = self.dropped.get(reason, 0) + 1
 
     def as_dict(self) -> dict[str, Any]:
-        return {**{k: v for k, v in vars(self).items() if k != "dropped"}, "dropped": dict(self.dropped)}
+        return {
+            **{k: v for k, v in vars(self).items() if k != "dropped"},
+            "dropped": dict(self.dropped),
+        }
 
 
 @dataclass
@@ -105,10 +117,19 @@ class _Outbound:
 class Exchange:
     """One robot's side of the swarm exchange; call :meth:`tick` from one thread."""
 
-    def __init__(self, config: ExchangeConfig, envelope: Envelope, transport: PeerTransport,
-                 store: ExchangeStore, sink: RemoteSink, pose: Callable[[], tuple[float, float, float]],
-                 query_handler: QueryHandler | None = None, max_peers: int = 64,
-                 chunks_per_tick: int = 4) -> None:
+    def __init__(
+        self,
+        config: ExchangeConfig,
+        envelope: Envelope,
+        transport: PeerTransport,
+        store: ExchangeStore,
+        sink: RemoteSink,
+        pose: Callable[[], tuple[float, float, float]],
+        query_handler: QueryHandler | None = None,
+        max_peers: int = 64,
+        chunks_per_tick: int = 4,
+        requests_per_tick: int = REQUESTS_PER_TICK,
+    ) -> None:
         self._config = config
         self._envelope = envelope
         self._transport = transport
@@ -120,6 +141,9 @@ class Exchange:
         self._outbound: OrderedDict[str, _Outbound] = OrderedDict()
         self._max_peers = max_peers
         self._chunks_per_tick = chunks_per_tick
+        self._requests_per_tick = requests_per_tick
+        self._requests_left = requests_per_tick
+        self._vector: dict[str, int] | None = None  # this tick's version vector (cached)
         self._last_announce = -math.inf
         self.stats = ExchangeStats()
 
@@ -130,14 +154,27 @@ class Exchange:
     # --- the loop -------------------------------------------------------------------------
 
     def tick(self, now: float, timeout_s: float = 0.0) -> None:
-        """Receive and handle messages, announce when due, stream pending chunks."""
+        """Receive and handle messages, announce when due, stream pending chunks.
+
+        Args:
+            now: monotonic time [s] (frame time in lock-step runs).
+            timeout_s: wait this long for the first message [s].
+        """
+        self._vector = None
+        self._requests_left = self._requests_per_tick
         for channel, wire in self._transport.poll(timeout_s):
             self._receive(channel, wire, now)
         if now - self._last_announce >= self._config.announce_period_s:
             self._last_announce = now
-            vector = self._store.version_vector()
+            vector = self._version_vector()
             self._send(codec.ANNOUNCE, codec.encode_announce(codec.Announce(self._pose(), vector)))
         self._serve(now)
+
+    def _version_vector(self) -> dict[str, int]:
+        """The store's version vector, read once per tick (and again after applying a chunk)."""
+        if self._vector is None:
+            self._vector = self._store.version_vector()
+        return self._vector
 
     def _send(self, kind: int, body: bytes) -> bool:
         try:
@@ -175,7 +212,14 @@ class Exchange:
                 self.stats.drop("unknown_kind")
         except ProtocolError as error:
             self.stats.drop("malformed")
-            logger.debug("malformed %s from %s: %s", codec.KINDS.get(opened.kind), opened.sender, error)
+            logger.debug(
+                "malformed %s from %s: %s", codec.KINDS.get(opened.kind), opened.sender, error
+            )
+        except (TdspError, ValueError) as error:  # well-formed but unusable here: never crash
+            self.stats.drop("rejected")
+            logger.warning(
+                "rejected %s from %s: %s", codec.KINDS.get(opened.kind), opened.sender, error
+            )
 
     # --- announce and encounter -----------------------------------------------------------
 
@@ -190,18 +234,28 @@ class Exchange:
         x, y, _ = self._pose()
         if math.hypot(announce.pose[0] - x, announce.pose[1] - y) > self._config.range_m:
             return
-        mine = self._store.version_vector()
+        mine = self._version_vector()
         lacking = any(seq > mine.get(origin, 0) for origin, seq in announce.vector.items())
-        if lacking and now - peer.last_request >= self._config.cooldown_s:
+        if (
+            lacking
+            and now - peer.last_request >= self._config.cooldown_s
+            and self._requests_left > 0
+        ):
+            self._requests_left -= 1
             peer.last_request = now
-            if self._send(codec.SYNC_REQUEST, codec.encode_sync_request(codec.SyncRequest(sender, mine))):
+            if self._send(
+                codec.SYNC_REQUEST, codec.encode_sync_request(codec.SyncRequest(sender, mine))
+            ):
                 self.stats.syncs_requested += 1
 
     def in_range(self) -> list[str]:
         """Peers heard recently whose announced pose is within range."""
         x, y, _ = self._pose()
-        return [p for p, s in self._peers.items()
-                if math.hypot(s.pose[0] - x, s.pose[1] - y) <= self._config.range_m]
+        return [
+            p
+            for p, s in self._peers.items()
+            if math.hypot(s.pose[0] - x, s.pose[1] - y) <= self._config.range_m
+        ]
 
     # --- serving a sync -------------------------------------------------------------------
 
@@ -253,7 +307,9 @@ class Exchange:
                     cluster_body = None
                 if used + extra > budget:
                     if not observations and not merges:
-                        logger.warning("event %s:%d exceeds the message bound; skipped", origin, seq)
+                        logger.warning(
+                            "event %s:%d exceeds the message bound; skipped", origin, seq
+                        )
                         reached = seq
                         continue
                     complete = False
@@ -276,22 +332,33 @@ class Exchange:
         if not ranges:
             return None, True
         last = complete and all(cursor.get(o, 0) >= s for o, s in mine.items())
-        body = codec.encode_chunk_parts(peer, ranges, observations, list(clusters.values()), merges, last)
+        body = codec.encode_chunk_parts(
+            peer, ranges, observations, list(clusters.values()), merges, last
+        )
         return body, last
 
     def _events(self, origin: str, start: int, mine: Mapping[str, int]) -> tuple[list[tuple], bool]:
         """This origin's events after ``start`` in sequence order, and whether that was all."""
         restricted = {o: (start if o == origin else FAR) for o in mine}
-        obs = sorted(self._store.observations_after(restricted, FETCH_LIMIT), key=lambda p: p[0].seq)
+        obs = sorted(
+            self._store.observations_after(restricted, FETCH_LIMIT), key=lambda p: p[0].seq
+        )
         merges = sorted(self._store.merges_after(restricted, FETCH_LIMIT), key=lambda m: m.seq)
         share = self._config.share_images
-        events: list[tuple] = [(o.seq, o, c, codec.encode_observation(o, c, share))
-                               for o, c in obs if o.origin == origin and o.seq > start]
-        events += [(m.seq, m, None, codec.encode_merge(m))
-                   for m in merges if m.origin == origin and m.seq > start]
+        events: list[tuple] = [
+            (o.seq, o, c, codec.encode_observation(o, c, share))
+            for o, c in obs
+            if o.origin == origin and o.seq > start
+        ]
+        events += [
+            (m.seq, m, None, codec.encode_merge(m))
+            for m in merges
+            if m.origin == origin and m.seq > start
+        ]
         events.sort(key=lambda e: e[0])
         bounds = ([obs[-1][0].seq] if len(obs) >= FETCH_LIMIT else []) + (
-            [merges[-1].seq] if len(merges) >= FETCH_LIMIT else [])
+            [merges[-1].seq] if len(merges) >= FETCH_LIMIT else []
+        )
         exhausted = not bounds
         if bounds:  # only the prefix below both truncation points is known complete
             events = [e for e in events if e[0] <= min(bounds)]
@@ -300,30 +367,59 @@ class Exchange:
     # --- receiving a sync -----------------------------------------------------------------
 
     def _on_chunk(self, chunk: codec.SyncChunk) -> None:
+        """Apply the usable ranges of a chunk, then record them as held.
+
+        A range is usable when this store already holds its origin up to ``from``. An origin
+        whose data the sink refuses (for example an embedding of another size) is not recorded,
+        so nothing is marked held that was not stored.
+        """
         if chunk.to != self.robot_id:
             return
         mine = self._store.version_vector()
         usable = {o for o, (start, _) in chunk.ranges.items() if mine.get(o, 0) >= start}
         self.stats.ranges_skipped += len(chunk.ranges) - len(usable)
+        failed = self._apply_observations(chunk, usable)
+        for merge in chunk.merges:
+            if merge.origin in usable and merge.origin not in failed:
+                if self._apply(
+                    partial(self._sink.apply_remote_merge, merge), {merge.origin}, failed
+                ):
+                    self.stats.merges_received += 1
+        for origin in sorted(usable - failed):
+            self._sink.note_version(origin, chunk.ranges[origin][1])
+        self._vector = None
+        if failed:
+            self.stats.drop("rejected")
+        self.stats.chunks_applied += 1
+
+    def _apply_observations(self, chunk: codec.SyncChunk, usable: set[str]) -> set[str]:
+        """Hand new observations to the sink, grouped by cluster; the origins that failed."""
         clusters = {c.cluster_id: c for c in chunk.clusters}
         groups: dict[str, list[Observation]] = {}
         for obs, cluster_id in chunk.observations:
             if obs.origin in usable and not self._store.has_observation(obs.obs_id):
                 groups.setdefault(cluster_id, []).append(obs)
+        failed: set[str] = set()
         for cluster_id, members in groups.items():
+            origins = {o.origin for o in members}
             record = clusters.get(cluster_id)
             if record is None:
                 self.stats.drop("chunk_without_cluster")
+                failed |= origins
                 continue
-            self._sink.apply_remote(record, members)
-            self.stats.observations_received += len(members)
-        for merge in chunk.merges:
-            if merge.origin in usable:
-                self._sink.apply_remote_merge(merge)
-                self.stats.merges_received += 1
-        for origin in usable:
-            self._sink.note_version(origin, chunk.ranges[origin][1])
-        self.stats.chunks_applied += 1
+            if self._apply(partial(self._sink.apply_remote, record, members), origins, failed):
+                self.stats.observations_received += len(members)
+        return failed
+
+    def _apply(self, action: Callable[[], None], origins: set[str], failed: set[str]) -> bool:
+        """Run one sink call; on a refusal remember its origins as failed (never raise)."""
+        try:
+            action()
+        except (TdspError, ValueError) as error:
+            failed |= origins
+            logger.warning("swarm data from %s refused: %s", sorted(origins), error)
+            return False
+        return True
 
     # --- queries from a base station ------------------------------------------------------
 

@@ -17,9 +17,17 @@ logger = logging.getLogger(__name__)
 
 
 class RelayTransport:
-    def __init__(self, path: str, robot: str, max_message_bytes: int, inbox: int = 1024,
-                 timeout_s: float = 30.0) -> None:
-        self._socket = MessageSocket.connect_unix(path, timeout_s, max_bytes=max_message_bytes + 1024)
+    def __init__(
+        self,
+        path: str,
+        robot: str,
+        max_message_bytes: int,
+        inbox: int = 1024,
+        timeout_s: float = 30.0,
+    ) -> None:
+        self._socket = MessageSocket.connect_unix(
+            path, timeout_s, max_bytes=max_message_bytes + 1024
+        )
         self._socket.send({"op": "hello", "robot": robot, "role": "radio"})
         self._inbox: deque[tuple[str, bytes]] = deque(maxlen=inbox)
         self._timeout = timeout_s

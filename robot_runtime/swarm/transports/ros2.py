@@ -40,12 +40,15 @@ class Ros2Transport:
         namespace = "/" + namespace.strip("/")
         self._publishers = {}
         for channel, kind in CHANNEL_QOS.items():
-            reliability = ReliabilityPolicy.RELIABLE if kind == "reliable" else ReliabilityPolicy.BEST_EFFORT
+            reliability = (
+                ReliabilityPolicy.RELIABLE if kind == "reliable" else ReliabilityPolicy.BEST_EFFORT
+            )
             qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST, reliability=reliability)
             topic = f"{namespace}/{channel}"
             self._publishers[channel] = self._node.create_publisher(UInt8MultiArray, topic, qos)
             self._node.create_subscription(
-                UInt8MultiArray, topic, lambda msg, ch=channel: self._on_message(ch, msg), qos)
+                UInt8MultiArray, topic, lambda msg, ch=channel: self._on_message(ch, msg), qos
+            )
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self._node)
         self._thread = threading.Thread(target=self._spin, name="ros2-swarm", daemon=True)
