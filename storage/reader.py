@@ -284,12 +284,27 @@ class StoreReader:
         }
 
     def integrity_errors(self) -> list[str]:
-        """``PRAGMA integrity_check`` and foreign-key check problems (empty when healthy).
+        """SQLite's integrity and foreign-key checks plus the store's own invariants.
 
-        Reads the whole file: for tests and maintenance, not for the hot path.
+        The invariants: every cluster's trigger-kept totals match its rows, no alias points to
+        another alias or to itself. Empty when healthy. Reads the whole file: for tests and
+        maintenance, not for the hot path.
         """
         with self._sql("integrity check") as conn:
             rows = [r[0] for r in conn.execute("PRAGMA integrity_check").fetchall()]
             problems = [] if rows == ["ok"] else rows
             problems += [f"foreign key: {r}" for r in conn.execute("PRAGMA foreign_key_check")]
+            drift = conn.execute(
+                "SELECT c.cluster_id FROM clusters c LEFT JOIN (SELECT cluster_id, count(*) AS n, "
+                "sum(thumbnail IS NOT NULL) AS k, ifnull(sum(length(thumbnail)), 0) AS b "
+                "FROM observations GROUP BY cluster_id) o ON o.cluster_id = c.cluster_id "
+                "WHERE c.kept_count != ifnull(o.n, 0) OR c.thumbnail_count != ifnull(o.k, 0) "
+                "OR c.thumbnail_bytes != ifnull(o.b, 0)"
+            ).fetchall()
+            problems += [f"cluster {r[0]}: kept totals do not match its rows" for r in drift]
+            chained = conn.execute(
+                "SELECT alias FROM cluster_aliases a WHERE alias = cluster_id OR EXISTS "
+                "(SELECT 1 FROM cluster_aliases b WHERE b.alias = a.cluster_id)"
+            ).fetchall()
+            problems += [f"alias {r[0]}: points to another alias or itself" for r in chained]
         return problems

@@ -416,3 +416,17 @@ def test_trimming_survives_mixed_embedding_sizes(tmp_path: Path) -> None:
     store.enforce_bounds()
     assert sorted(o.seq for o in store.members("r1:c1")) == [4, 5, 6]
     store.close()
+
+
+def test_integrity_check_sees_broken_bookkeeping(store: Store) -> None:
+    store.add_observation(make_observation(store.next_seq()), "r1:c1")
+    store.record_merge(MergeRecord("r1:c0", "r1:c1", 1.0, "r1", store.next_seq()))
+    assert store.integrity_errors() == []
+    conn = sqlite3.connect(store.path)
+    conn.execute("UPDATE clusters SET kept_count = 7")
+    conn.execute("INSERT INTO cluster_aliases VALUES ('r1:c1', 'r1:c9')")  # alias of an alias
+    conn.commit()
+    conn.close()
+    problems = store.integrity_errors()
+    assert any("kept totals" in p for p in problems)
+    assert any("r1:c0" in p and "alias" in p for p in problems)
