@@ -23,7 +23,7 @@ from hil.render.camera_spec import CameraSpec
 from hil.render.effects import CameraEffects
 from hil.render.figure import FigurePainter, Sprite
 from hil.render.groundtruth import GroundTruthPerson, Placement, collect
-from hil.render.ordering import Footprint, paint_order
+from hil.render.ordering import Footprint, in_front, paint_order
 from hil.render.solids import SolidPainter
 from hil.world.state import Obstacle, PersonState, RobotState, Venue, WorldSnapshot
 from robot_runtime.errors import InputError
@@ -141,8 +141,11 @@ class Renderer:
             footprints.append(footprint)
             exact.append(True)
             drawers.append(("obstacle", obstacle))
+        hidden = _hidden_behind_tall(footprints, drawers)
         placements: list[Placement] = []
         for item in paint_order(footprints, exact):
+            if item in hidden:
+                continue
             kind, payload = drawers[item]
             if kind == "person":
                 index, person = payload  # type: ignore[misc]
@@ -213,6 +216,30 @@ class Renderer:
                              ROBOT_TORSO_BGR, light, strips=4)
         self.solids.cylinder(image, id_mask, pose, centre, other.radius * 0.6, 0.95, 1.12,
                              ROBOT_TORSO_BGR * 0.8, light, strips=4)
+
+
+TALL_M = 2.0  # obstacles at least this tall hide whole people behind them (camera at ~1 m)
+
+
+def _hidden_behind_tall(footprints: list[Footprint], drawers: list[tuple[str, object]]
+                        ) -> set[int]:
+    """People whose every ray meets a tall obstacle first: not drawn at all (a cheap cull)."""
+    tall = [i for i, (kind, payload) in enumerate(drawers)
+            if kind == "obstacle" and payload.height >= TALL_M]  # type: ignore[attr-defined]
+    hidden: set[int] = set()
+    if not tall:
+        return hidden
+    for i, (kind, _) in enumerate(drawers):
+        if kind != "person":
+            continue
+        person = footprints[i]
+        for j in tall:
+            wall = footprints[j]
+            if wall.low <= person.low and person.high <= wall.high and \
+                    in_front(wall, person):
+                hidden.add(i)
+                break
+    return hidden
 
 
 def spec_half_width(camera: PinholeCamera) -> float:
@@ -299,18 +326,16 @@ def _composite(sprite: Sprite, index: int, person_id: int, x0: int, y0: int, dis
         full: box and pixel count of the whole silhouette when the sprite is cut by the image
             border; None when the sprite is the whole silhouette.
     """
-    solid = sprite.bgra[:, :, 3] > 127
+    _, solid = cv2.threshold(sprite.bgra[:, :, 3], 127, 1, cv2.THRESH_BINARY)
     rows, cols = solid.shape
-    box_cols = np.flatnonzero(solid.any(axis=0))
-    if box_cols.size == 0:
+    bx, by, bw, bh = cv2.boundingRect(solid)
+    if bw == 0:
         return None
-    box_rows = np.flatnonzero(solid.any(axis=1))
-    region = np.s_[y0 : y0 + rows, x0 : x0 + cols]
-    np.copyto(image[region], sprite.bgra[:, :, :3], where=solid[:, :, None])
-    id_mask[region][solid] = index + 1
-    box = (x0 + int(box_cols[0]), y0 + int(box_rows[0]),
-           x0 + int(box_cols[-1]) + 1, y0 + int(box_rows[-1]) + 1)
-    pixels = int(np.count_nonzero(solid))
+    colours = cv2.cvtColor(sprite.bgra, cv2.COLOR_BGRA2BGR)
+    cv2.copyTo(colours, solid, image[y0 : y0 + rows, x0 : x0 + cols])
+    np.copyto(id_mask[y0 : y0 + rows, x0 : x0 + cols], index + 1, where=solid.view(np.bool_))
+    box = (x0 + bx, y0 + by, x0 + bx + bw, y0 + by + bh)
+    pixels = cv2.countNonZero(solid)
     height, width = id_mask.shape
     touches = box[0] <= 0 or box[1] <= 0 or box[2] >= width or box[3] >= height
     if full is not None and touches:  # cut by the border: the estimate covers the rest
