@@ -194,3 +194,13 @@ def test_apply_merge_of_a_peer() -> None:
     assert e.resolve("r1:c3") == "r0:c7" and e.record("r0:c7").member_count == 1  # type: ignore[union-attr]
     later = e.assign(observation(4, GREEN, track_id=3, t=10.0))
     assert later.cluster_id == "r0:c7" and later.reason == "track"
+
+
+def test_a_duplicate_observation_changes_nothing_and_names_its_cluster() -> None:
+    e = engine("hybrid")
+    first = observation(1, GREEN, track_id=1)
+    e.assign(first)
+    e.assign(observation(2, RED, track_id=2, text="a man in red", t=5.0))
+    again = e.assign(first)
+    assert (again.cluster_id, again.reason, again.changed) == ("r1:c1", "duplicate", ())
+    assert e.record("r1:c1").member_count == 1  # type: ignore[union-attr]

@@ -48,7 +48,8 @@ class Assignment:
     """Where one observation (or remote cluster) went, and the records to persist.
 
     ``reason``: ``"track"`` (its track's cluster), ``"matched"`` (best cluster above threshold),
-    ``"new"``, ``"duplicate"`` (already seen), ``"known"`` (remote cluster already held).
+    ``"new"``, ``"duplicate"`` (already seen: nothing changed, ``cluster_id`` is where it went,
+    ``""`` if no longer known), ``"known"`` (remote cluster already held).
     """
 
     cluster_id: str
@@ -160,9 +161,10 @@ class ClusterEngine:
         """
         embedding = self._check_embedding(obs.embedding)
         if obs.obs_id in self._seen:
-            cluster = self._tracks.cluster_of((obs.origin, obs.track_id))
+            cluster = self._seen.get(obs.obs_id) or self._tracks.cluster_of(
+                (obs.origin, obs.track_id)
+            )
             return Assignment(self.resolve(cluster or ""), False, "duplicate", None, ())
-        self._seen.add(obs.obs_id)
         key: TrackKey = (obs.origin, obs.track_id)
         for other in co_visible_tracks:
             if other != obs.track_id:
@@ -177,6 +179,7 @@ class ClusterEngine:
         else:
             self._join(self._clusters[cluster_id], obs, embedding)
         entry.cluster_id = cluster_id
+        self._seen.add(obs.obs_id, cluster_id)
         self._clusters[cluster_id].tracks.add(key)
         self._forget_evicted_tracks()
         if self.summary_debounce_s <= 0:

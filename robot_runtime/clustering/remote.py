@@ -62,7 +62,7 @@ def _add_members(
     for obs in members:
         if obs.obs_id in engine._seen:
             continue
-        engine._seen.add(obs.obs_id)
+        engine._seen.add(obs.obs_id, state.cluster_id)
         add_votes(state.votes, obs.attributes, obs.confidence)
         state.centroid_sum = state.centroid_sum + normalize(obs.embedding)
         state.centroid_weight += 1.0
@@ -156,6 +156,8 @@ def fold_remote(
             survivor, created = local, False
         reason = "matched"
     _register_tracks(engine, survivor, fresh)
+    for obs in fresh:
+        engine._seen.add(obs.obs_id, survivor.cluster_id)
     engine._dirty.setdefault(survivor.cluster_id, now)
     engine._reindex(survivor)
     return Assignment(survivor.cluster_id, created, reason, score, (survivor.record(),), merges)
@@ -214,7 +216,7 @@ def load_records(
             key = (obs.origin, obs.track_id)
             engine._tracks.entry(key).cluster_id = state.cluster_id
             state.tracks.add(key)
-            engine._seen.add(obs.obs_id)
+            engine._seen.add(obs.obs_id, state.cluster_id)
         match = pattern.match(record.cluster_id)
         if match:
             engine._cluster_seq = max(engine._cluster_seq, int(match.group(1)))

@@ -158,11 +158,12 @@ class TrackRegistry:
 
 
 class BoundedSet:
-    """A set remembering at most ``maxlen`` most recently added items."""
+    """Remembers at most ``maxlen`` most recently added items, each with a value (e.g. the
+    cluster an observation went to)."""
 
     def __init__(self, maxlen: int) -> None:
         self.maxlen = maxlen
-        self._items: OrderedDict[str, None] = OrderedDict()
+        self._items: OrderedDict[str, str] = OrderedDict()
 
     def __contains__(self, item: object) -> bool:
         return item in self._items
@@ -170,8 +171,12 @@ class BoundedSet:
     def __len__(self) -> int:
         return len(self._items)
 
-    def add(self, item: str) -> None:
-        self._items[item] = None
+    def add(self, item: str, value: str = "") -> None:
+        self._items[item] = value
         self._items.move_to_end(item)
         while len(self._items) > self.maxlen:
             self._items.popitem(last=False)
+
+    def get(self, item: str) -> str:
+        """The value stored with ``item`` ("" when none or unknown)."""
+        return self._items.get(item, "")
