@@ -117,9 +117,9 @@ def test_reid_same_person_closer_than_different_people(reid: OnnxReidEmbedder,
     positive = cosine[same & other_robot]
     negative = cosine[~same]
     assert positive.size > 50 and negative.size > 1000
-    assert positive.mean() - negative.mean() > 0.3
+    assert positive.mean() - negative.mean() > 0.4
     # Most cross-robot positives beat the median negative.
-    assert (positive > np.median(negative)).mean() > 0.9
+    assert (positive > np.median(negative)).mean() > 0.95
 
 
 def test_reid_retrieval_beats_the_colour_floor(reid: OnnxReidEmbedder,
@@ -128,3 +128,12 @@ def test_reid_retrieval_beats_the_colour_floor(reid: OnnxReidEmbedder,
     floor = evaluate(ColorHistogramEmbedder(), rendered)
     assert model.queries > 100
     assert model.cmc["1"] > floor.cmc["1"] and model.mean_ap > floor.mean_ap
+    # Quality floor of the committed model (measured 1.00 / 0.96 on this world).
+    assert model.cmc["1"] >= 0.9 and model.mean_ap >= 0.85
+
+
+def test_training_crops_never_come_from_evaluation_worlds(rendered: CropSet) -> None:
+    with pytest.raises(InputError, match="evaluation seeds"):
+        build_crop_set([1000, 2], snapshots=1)
+    assert not set(rendered.person_ids.tolist()) & {0, 1, 2}  # the query people are left out
+    assert rendered.images.shape[1:] == (128, 64, 3) and len(set(rendered.robots.tolist())) > 1

@@ -10,10 +10,15 @@ Identities are ``(seed, person id)``: every seed draws a new random cast. The th
 people (ids 0-2) appear in every cast, including the evaluation worlds, so training sets leave
 them out (``exclude_query_people=True``). Evaluation uses world seeds 0-4 (the scenarios'
 defaults and ``--seed 0/1/2``); training uses seeds >= 1000, held-out test seeds >= 2000.
+
+Run: ``python -m hil.baseline.dataset --out .cache/baseline`` writes ``train.npz`` (seeds
+1000-1011), ``test.npz`` (2000-2003) and the evaluation-like ``eval-six-people.npz`` and
+``eval-fifty-people.npz`` (seeds 0-2, 4 robots, every person including the query people).
 """
 
 from __future__ import annotations
 
+import argparse
 import logging
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -152,3 +157,22 @@ def build_crop_set(seeds: Iterable[int], scenario_name: str = "fifty-people", ro
                              np.asarray(times, np.float64)))
         logger.info("seed %s: %s crops of %s people", seed, count, len(set(ids)))
     return CropSet.concatenate(parts)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="Render the visual baseline's crop sets")
+    parser.add_argument("--out", type=Path, required=True, help="directory for the .npz sets")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    args.out.mkdir(parents=True, exist_ok=True)
+    build_crop_set(TRAIN_SEEDS).save(args.out / "train.npz")
+    build_crop_set(TEST_SEEDS).save(args.out / "test.npz")
+    for name in ("six-people", "fifty-people"):
+        crops = build_crop_set([0, 1, 2], scenario_name=name, robots=4, snapshots=30,
+                               training=False)
+        crops.save(args.out / f"eval-{name}.npz")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -14,11 +14,13 @@ REPEATS = 20
 
 
 def _per_crop_ms(embed: Callable[[Sequence[np.ndarray]], np.ndarray],
-                 crops: list[np.ndarray]) -> float:
+                 crops: list[np.ndarray], batch: int) -> float:
+    """Median over repeats of the time per crop [ms], ``batch`` crops per call."""
     times = []
     for _ in range(REPEATS):
         start = time.perf_counter()
-        embed(crops)
+        for first in range(0, len(crops), batch):
+            embed(crops[first:first + batch])
         times.append((time.perf_counter() - start) / len(crops))
     return 1000 * statistics.median(times)
 
@@ -31,7 +33,7 @@ def run() -> list[tuple[str, float, str, str]]:
     histogram = ColorHistogramEmbedder()
     reid.embed(crops)
     return [
-        ("visual reid int8 alone", _per_crop_ms(reid.embed, crops[:1]), "ms/crop", "<= 5"),
-        ("visual reid int8 batch of 16", _per_crop_ms(reid.embed, crops), "ms/crop", "<= 3"),
-        ("visual histogram", _per_crop_ms(histogram.embed, crops), "ms/crop", "<= 1"),
+        ("visual reid int8 alone", _per_crop_ms(reid.embed, crops, 1), "ms/crop", "<= 5"),
+        ("visual reid int8 batch of 16", _per_crop_ms(reid.embed, crops, 16), "ms/crop", "<= 3"),
+        ("visual histogram", _per_crop_ms(histogram.embed, crops, 16), "ms/crop", "<= 1"),
     ]
