@@ -96,18 +96,24 @@ class StoreReader:
         uri = f"file:{quote(str(path.resolve()))}?mode=ro"
         try:
             conn = sqlite3.connect(uri, uri=True, check_same_thread=False, isolation_level=None)
-            conn.execute(f"PRAGMA busy_timeout = {_BUSY_TIMEOUT_MS}")
-            version = current_version(conn)
         except sqlite3.Error as error:
             raise StoreError(f"{path}: cannot open store read-only: {error}") from None
-        if version == 0:
+        try:
+            conn.execute(f"PRAGMA busy_timeout = {_BUSY_TIMEOUT_MS}")
+            version = current_version(conn)
+            if version == 0:
+                raise StoreError(f"{path}: not a TD-SP store (empty, no schema)")
+            if version > LATEST_VERSION:
+                raise StoreError(
+                    f"{path}: store schema version {version} is newer than supported "
+                    f"({LATEST_VERSION})"
+                )
+        except sqlite3.Error as error:
             conn.close()
-            raise StoreError(f"{path}: not a TD-SP store (empty, no schema)")
-        if version > LATEST_VERSION:
+            raise StoreError(f"{path}: cannot open store read-only: {error}") from None
+        except StoreError:
             conn.close()
-            raise StoreError(
-                f"{path}: store schema version {version} is newer than supported ({LATEST_VERSION})"
-            )
+            raise
         return StoreReader(conn, path)  # never the writer subclass
 
     @property
