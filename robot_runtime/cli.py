@@ -28,6 +28,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "robot_runtime.commands.run",
     "robot_runtime.commands.config",
     "robot_runtime.commands.query",
+    "robot_runtime.commands.store",
     "robot_runtime.commands.swarm",
     "robot_runtime.commands.perception",
     "robot_runtime.commands.describe",
