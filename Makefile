@@ -49,8 +49,13 @@ SYSTOOLS := socat systemd-analyze
 
 install: $(STAMP) $(DATA)/vtest.avi .cache/systools
 
-models: install
-	$(BIN)/tdsp models prepare
+# The int8 detector, calibrated on rendered HIL frames of a seed no evaluation uses.
+CALIBRATION := .cache/calibration
+$(CALIBRATION)/gt.jsonl: | $(STAMP)
+	$(BIN)/tdsp hil render fifty-people --robot 0 --frames 240 --seed 1000 --out $(CALIBRATION)
+
+models: install $(CALIBRATION)/gt.jsonl
+	$(BIN)/tdsp models list | grep -q "person-int8-320" || $(BIN)/tdsp models prepare --calibration $(CALIBRATION) --sizes 320,640
 
 demo: models
 	$(BIN)/tdsp hil demo --out out/demo
