@@ -9,6 +9,7 @@ SQLite failure surfaces as :class:`~robot_runtime.errors.StoreError`.
 from __future__ import annotations
 
 import logging
+import os
 import sqlite3
 import threading
 from collections.abc import Iterator, Mapping
@@ -75,6 +76,37 @@ def rows_to_clusters(rows: list[tuple]) -> list[ClusterRecord]:
     ]
 
 
+def _connect_readonly(path: Path) -> sqlite3.Connection:
+    """``mode=ro``; for a copy in a read-only directory (no ``-shm`` can be made), ``immutable``.
+
+    ``immutable=1`` skips locking and the WAL index, which is only safe when no WAL with pending
+    content sits next to the file and nothing writes it, i.e. for a copy taken off a robot.
+    """
+    uri = f"file:{quote(str(path.resolve()))}?mode=ro"
+    try:
+        conn = sqlite3.connect(uri, uri=True, check_same_thread=False, isolation_level=None)
+        conn.execute("SELECT count(*) FROM sqlite_master").fetchone()
+        return conn
+    except sqlite3.Error as error:
+        first_error = error
+    wal = path.with_name(path.name + "-wal")
+    writable_dir = os.access(path.parent, os.W_OK)
+    if writable_dir or (wal.exists() and wal.stat().st_size > 0):
+        hint = (
+            "" if writable_dir else " (its -wal has pending content: copy it to a writable place)"
+        )
+        raise StoreError(f"{path}: cannot open store read-only: {first_error}{hint}") from None
+    try:
+        conn = sqlite3.connect(
+            uri + "&immutable=1", uri=True, check_same_thread=False, isolation_level=None
+        )
+        conn.execute("SELECT count(*) FROM sqlite_master").fetchone()
+    except sqlite3.Error as error:
+        raise StoreError(f"{path}: cannot open store read-only: {error}") from None
+    logger.info("%s: read-only directory, opened as immutable", path)
+    return conn
+
+
 class StoreReader:
     """Read methods of the store over one SQLite connection (thread-safe through a lock)."""
 
@@ -93,11 +125,7 @@ class StoreReader:
         path = Path(path)
         if not path.is_file():
             raise StoreError(f"{path}: no such store file")
-        uri = f"file:{quote(str(path.resolve()))}?mode=ro"
-        try:
-            conn = sqlite3.connect(uri, uri=True, check_same_thread=False, isolation_level=None)
-        except sqlite3.Error as error:
-            raise StoreError(f"{path}: cannot open store read-only: {error}") from None
+        conn = _connect_readonly(path)
         try:
             conn.execute(f"PRAGMA busy_timeout = {_BUSY_TIMEOUT_MS}")
             version = current_version(conn)

@@ -170,3 +170,22 @@ def test_one_writer_per_store(tmp_path: Path) -> None:
     first.close()
     first.close()  # idempotent
     Store.open(path, StoreConfig(), "r1").close()  # the lock went with the first writer
+
+
+def test_copy_in_a_read_only_directory_can_be_read(tmp_path: Path) -> None:
+    import shutil
+    import subprocess
+
+    source = tmp_path / "robot.sqlite"
+    _filled(source)
+    shelf = tmp_path / "shelf"
+    shelf.mkdir()
+    shutil.copy(source, shelf / "copy.sqlite")
+    if subprocess.run(["chattr", "+i", str(shelf)], capture_output=True).returncode != 0:
+        pytest.skip("cannot make a directory read-only here (chattr +i needs root on ext4)")
+    try:
+        reader = StoreReader.open_readonly(shelf / "copy.sqlite")
+        assert reader.stats()["observations"] == 20 and len(reader.members("r1:c1")) == 20
+        reader.close()
+    finally:
+        subprocess.run(["chattr", "-i", str(shelf)], check=True)
