@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Any
 
 from robot_runtime.attributes import PersonAttributes
 from robot_runtime.clustering.engine import ClusterEngine
@@ -115,7 +116,13 @@ class Robot:
         self.config = config or exchange_config()
         envelope = Envelope(key, robot_id, 0, self.config.max_message_bytes)
         self.exchange = Exchange(
-            self.config, envelope, transport, self.store, self.sink, lambda: self.pose
+            self.config,
+            envelope,
+            transport,
+            self.store,
+            self.sink,
+            lambda: self.pose,
+            query_handler=self.answer,
         )
 
     def observe(self, attributes: PersonAttributes, track_id: int, text: str | None = None) -> str:
@@ -136,6 +143,22 @@ class Robot:
             merges=assignment.merges,
         )
         return assignment.cluster_id
+
+    def answer(self, text: str, k: int) -> list[dict[str, Any]]:
+        """A base station's query: the ``k`` clusters whose summary is closest to ``text``."""
+        query = bag_embed([text])[0]
+        records = self.store.clusters()
+        ranked = sorted(records, key=lambda r: -float(r.embedding @ query))[:k]
+        return [
+            {
+                "cluster_id": r.cluster_id,
+                "summary": r.summary,
+                "score": float(r.embedding @ query),
+                "members": r.member_count,
+                "thumbnail": None,
+            }
+            for r in ranked
+        ]
 
     def tick(self, dt: float = 0.1) -> None:
         self.now += dt

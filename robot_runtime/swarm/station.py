@@ -27,15 +27,23 @@ def ask_swarm(
     k: int,
     timeout_s: float,
     max_robots: int = 256,
+    resend_s: float = 0.5,
 ) -> list[RobotAnswer]:
-    """Send one query and collect answers until ``timeout_s`` (one answer kept per robot)."""
+    """Send one query and collect answers until ``timeout_s`` (one answer kept per robot).
+
+    The query (same id) is sent again every ``resend_s`` [s]: on ROS 2 a robot whose
+    subscription was not matched yet when the first copy went out (discovery takes a moment)
+    still hears it; robots answer every copy, the station keeps one answer per robot.
+    """
     qid = uuid.uuid4().hex[:16]
-    transport.send(
-        "query", envelope.seal(codec.QUERY, codec.encode_query(codec.Query(qid, text, k)))
-    )
+    body = codec.encode_query(codec.Query(qid, text, k))
     answers: dict[str, RobotAnswer] = {}
     deadline = time.monotonic() + timeout_s
+    next_send = time.monotonic()
     while (left := deadline - time.monotonic()) > 0 and len(answers) < max_robots:
+        if time.monotonic() >= next_send:
+            transport.send("query", envelope.seal(codec.QUERY, body))
+            next_send = time.monotonic() + resend_s
         for _, wire in transport.poll(min(left, 0.1)):
             try:
                 opened = envelope.open(wire)
