@@ -33,7 +33,8 @@ def test_scoring_counts_by_hand() -> None:
     people = [GroundTruthPerson(1, (0, 0, 50, 100), (0, 0, 50, 100), 1.0, 5.0),
               GroundTruthPerson(2, (100, 0, 140, 90), (100, 0, 140, 90), 1.0, 5.0),
               GroundTruthPerson(3, (200, 0, 220, 40), (200, 0, 220, 40), 1.0, 20.0)]
-    detections = [Detection((1.0, 2.0, 50.0, 100.0), 0.9), Detection((202.0, 0.0, 220.0, 40.0), 0.5),
+    detections = [Detection((1.0, 2.0, 50.0, 100.0), 0.9),
+                  Detection((202.0, 0.0, 220.0, 40.0), 0.5),
                   Detection((400.0, 300.0, 450.0, 400.0), 0.4)]
     quality.add(people, detections)
     assert (quality.eligible, quality.found) == (2, 1)  # person 3 is under 80 px

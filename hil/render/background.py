@@ -244,7 +244,8 @@ class VenueBackground:
                 low, high = int(columns[0]) - 2, int(columns[-1]) + 3
                 span = ranges.setdefault(int(wall), [low, high])
                 span[0], span[1] = min(span[0], low), max(span[1], high)
-        return [(wall, (max(0, lo), min(cam.width, hi))) for wall, (lo, hi) in sorted(ranges.items())]
+        return [(wall, (max(0, lo), min(cam.width, hi)))
+                for wall, (lo, hi) in sorted(ranges.items())]
 
     def _draw_wall(self, pose: CameraPose, index: int, u0: int, u1: int, out: np.ndarray) -> None:
         cam = self.camera
@@ -252,7 +253,8 @@ class VenueBackground:
         v0, v1 = self._wall_rows(pose, axis, coord, u0, u1)
         if u1 <= u0 or v1 <= v0:
             return
-        to_tex = _scale(1 / WALL_RES_M, -1 / WALL_RES_M, -0.5, self.venue.wall_height / WALL_RES_M - 0.5)
+        top_row = self.venue.wall_height / WALL_RES_M - 0.5
+        to_tex = _scale(1 / WALL_RES_M, -1 / WALL_RES_M, -0.5, top_row)
         homography = to_tex @ cam.wall_homography(pose, axis, coord) @ _shift(u0, v0)
         patch = out[v0:v1, u0:u1].copy()
         cv2.warpPerspective(texture, homography, (u1 - u0, v1 - v0), dst=patch,

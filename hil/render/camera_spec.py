@@ -12,7 +12,9 @@ class CameraSpec(Section):
     height: int = Field(480, ge=48, le=4096, description="Image height [px]")
     hfov_deg: float = Field(58.0, gt=10, lt=170, description="Horizontal field of view [deg]")
     mount_height_m: float = Field(1.0, gt=0.1, le=3.0, description="Optical centre height [m]")
-    pitch_deg: float = Field(0.0, ge=-30, le=30, description="Upward tilt of the optical axis [deg]")
+    pitch_deg: float = Field(
+        0.0, ge=-30, le=30, description="Upward tilt of the optical axis [deg]"
+    )
     fps: float = Field(10.0, gt=0, le=60, description="Frame rate [frames/s]")
     max_range_m: float = Field(30.0, gt=1, le=100, description="People farther are not drawn [m]")
     jpeg_quality: int = Field(85, ge=10, le=100, description="JPEG quality of served frames")

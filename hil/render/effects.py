@@ -1,10 +1,11 @@
-"""What a real robot camera does to a clean render: optics, motion, exposure, colour, noise, JPEG.
+"""What a real robot camera does to a clean render: turning blur, vignetting, exposure, noise.
 
 Per robot, exposure gain and white balance are drawn once from the spreads in ``CameraSpec``
 (deterministic in ``(seed, robot id)``) and folded with the lens vignetting into one per-robot
-gain image, so together they cost one saturating ``cv2.multiply``. Sensor noise comes from a few noise tiles
-computed at start; each frame adds a window of one of them chosen by hashing ``(seed, robot,
-step)``, so no random numbers are generated per frame and replays are bit-exact.
+gain image, so together they cost one saturating ``cv2.multiply``. Sensor noise comes from a few
+noise tiles computed at start; each frame adds a window of one of them chosen by hashing
+``(seed, robot, step)``, so no random numbers are generated per frame and replays are bit-exact.
+JPEG compression is :meth:`hil.render.renderer.RenderedFrame.jpeg`.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ class CameraEffects:
         self._gains: dict[int, np.ndarray] = {}
 
     def gain_image(self, robot_id: int) -> np.ndarray:
-        """The robot's (H, W, 3) uint8 gain image (``GAIN_SCALE`` = x1): vignette x exposure x WB."""
+        """The robot's (H, W, 3) uint8 gain image (``GAIN_SCALE`` = x1): vignette, exposure, WB."""
         gains = self._gains.get(robot_id)
         if gains is None:
             if len(self._gains) >= MAX_ROBOTS_CACHED:

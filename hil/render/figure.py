@@ -180,7 +180,8 @@ class _Brush:
         self.shoes = _bgr(appearance.shoes_rgb, illuminance)
         self.hair = _bgr(appearance.hair_rgb, illuminance)
         self.extra = _bgr(appearance.accessory_rgb, illuminance)
-        self.stripe = None if appearance.stripe_rgb is None else _bgr(appearance.stripe_rgb, illuminance)
+        stripe = appearance.stripe_rgb
+        self.stripe = None if stripe is None else _bgr(stripe, illuminance)
         self.dress = attributes.upper_type == "dress"
         self.long_sleeves = attributes.sleeves == "long"
         self.lower_type = attributes.lower_type
@@ -216,7 +217,8 @@ class _Brush:
 
     def _ellipse(self, centre_x: float, z: float, half_w: float, half_h: float,
                  colour: tuple[float, ...]) -> None:
-        centre = (int((self.ox + centre_x * self.scale) * ONE), int((self.oy - z * self.scale) * ONE))
+        centre = (int((self.ox + centre_x * self.scale) * ONE),
+                  int((self.oy - z * self.scale) * ONE))
         axes = (max(1, int(half_w * self.scale * ONE)), max(1, int(half_h * self.scale * ONE)))
         cv2.ellipse(self.canvas, centre, axes, 0, 0, 360, colour, -1, AA, SHIFT)
 
@@ -224,9 +226,10 @@ class _Brush:
     def paint(self) -> None:
         pose = self.pose
         parts: list[tuple[float, int, object]] = []
-        for order, (side, hip, knee, ankle) in enumerate(pose.legs):
-            parts.append((pose.depth(knee) - 0.05, order, lambda h=hip, k=knee, a=ankle: self._leg(h, k, a)))
-        for order, (side, shoulder, elbow, wrist, hand) in enumerate(pose.arms):
+        for order, (_, hip, knee, ankle) in enumerate(pose.legs):
+            parts.append((pose.depth(knee) - 0.05, order,
+                          lambda h=hip, k=knee, a=ankle: self._leg(h, k, a)))
+        for order, (_, shoulder, elbow, wrist, hand) in enumerate(pose.arms):
             joints = (shoulder, elbow, wrist, hand)
             parts.append((pose.depth(elbow), 10 + order,
                           lambda j=joints: self._arm(*j)))
@@ -264,7 +267,8 @@ class _Brush:
              wrist: tuple[float, float, float], hand: tuple[float, float, float]) -> None:
         sleeve = self.upper if not self.dress else self.skin
         self._limb(shoulder, elbow, 0.1, sleeve)
-        self._limb(elbow, wrist, 0.085, self.upper if self.long_sleeves and not self.dress else self.skin)
+        covered = self.long_sleeves and not self.dress
+        self._limb(elbow, wrist, 0.085, self.upper if covered else self.skin)
         if not self.long_sleeves:
             mid = tuple(shoulder[i] + 0.55 * (elbow[i] - shoulder[i]) for i in range(3))
             self._limb(shoulder, mid, 0.11, self.upper)  # type: ignore[arg-type]
@@ -281,7 +285,8 @@ class _Brush:
                       (0.42 * h + lift, hw * 0.4, 0.06)], colour=pelvis)
         levels = [
             (0.83 * h + lift, sw * 0.55, 0.07), (0.815 * h + lift, sw + 0.015, 0.1),
-            (0.72 * h + lift, sw * 0.95, 0.12), (0.62 * h + lift, sw * (0.72 if woman else 0.8), 0.1),
+            (0.72 * h + lift, sw * 0.95, 0.12),
+            (0.62 * h + lift, sw * (0.72 if woman else 0.8), 0.1),
             (bottom + lift, hw + 0.065, 0.11),
         ]
         self._slices(levels, colour=self.upper)
@@ -298,10 +303,13 @@ class _Brush:
     def _stripes(self, levels: list[tuple[float, float, float]]) -> None:
         h = self.pose.h
         top, bottom = levels[1][0], levels[-1][0]
+        heights = [lv[0] for lv in levels[::-1]]
+        laterals = [lv[1] for lv in levels[::-1]]
+        depths = [lv[2] for lv in levels[::-1]]
         z = top - 0.03 * h
         while z - 0.02 * h > bottom:
-            lat = float(np.interp(z, [lv[0] for lv in levels[::-1]], [lv[1] for lv in levels[::-1]]))
-            dep = float(np.interp(z, [lv[0] for lv in levels[::-1]], [lv[2] for lv in levels[::-1]]))
+            lat = float(np.interp(z, heights, laterals))
+            dep = float(np.interp(z, heights, depths))
             self._slices([(z, lat, dep), (z - 0.018 * h, lat, dep)], colour=self.stripe)
             z -= 0.045 * h
 

@@ -109,6 +109,7 @@ def paint_order(footprints: list[Footprint], exact: list[bool]) -> list[int]:
                 heapq.heappush(ready, (-footprints[j].distance, j))
     if len(result) < count:  # a cycle (touching footprints): fall back to distance for the rest
         done = set(result)
-        rest = sorted((i for i in range(count) if i not in done), key=lambda i: -footprints[i].distance)
+        rest = sorted((i for i in range(count) if i not in done),
+                      key=lambda i: -footprints[i].distance)
         result.extend(rest)
     return result

@@ -29,8 +29,8 @@ from hil.world.state import Obstacle, PersonState, RobotState, Venue, WorldSnaps
 from robot_runtime.errors import InputError
 
 PERSON_RADIUS_M = 0.28  # footprint used for ordering [m]
-MIN_DEPTH_M = 0.35
-PERSON_LIGHT = 0.82  # figure colours are albedos: venue light ~1.2 at most must not clip skin  # people nearer than this to the lens are not drawn [m]
+MIN_DEPTH_M = 0.35  # people nearer than this to the lens are not drawn [m]
+PERSON_LIGHT = 0.82  # figure colours are albedos: the venue's brightest light must not clip skin
 ROBOT_BODY_BGR = np.array([225.0, 228.0, 230.0])
 ROBOT_TORSO_BGR = np.array([60.0, 62.0, 66.0])
 
@@ -199,12 +199,13 @@ class Renderer:
         light = self.lighting.at(obstacle.x, obstacle.y)
         bgr = rgb_to_bgr(obstacle.rgb)
         if obstacle.is_cylinder:
-            self.solids.cylinder(image, id_mask, pose, (obstacle.x, obstacle.y), obstacle.size_x / 2,
-                                 0.0, obstacle.height, bgr, light, strips=10)
+            self.solids.cylinder(image, id_mask, pose, (obstacle.x, obstacle.y),
+                                 obstacle.size_x / 2, 0.0, obstacle.height, bgr, light, strips=10)
             return
         band = np.minimum(bgr * 0.55 + 90.0, 255.0) if obstacle.kind == "booth" else None
         self.solids.box(image, id_mask, pose, (obstacle.x, obstacle.y),
-                        (obstacle.size_x / 2, obstacle.size_y / 2), obstacle.height, bgr, light, band)
+                        (obstacle.size_x / 2, obstacle.size_y / 2), obstacle.height, bgr, light,
+                        band)
 
     def _draw_robot(self, other: RobotState, pose: CameraPose, image: np.ndarray,
                     id_mask: np.ndarray) -> None:

@@ -11,7 +11,15 @@ import math
 
 import numpy as np
 
-from hil.world.state import Appearance, Light, Obstacle, PersonState, RobotState, Venue, WorldSnapshot
+from hil.world.state import (
+    Appearance,
+    Light,
+    Obstacle,
+    PersonState,
+    RobotState,
+    Venue,
+    WorldSnapshot,
+)
 from robot_runtime.attributes import COLOR_RGB, HAIR_RGB, SKIN_RGB, VOCABULARY, PersonAttributes
 
 
