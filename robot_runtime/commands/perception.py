@@ -36,7 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                          "render`) or a video file; default $TDSP_CALIBRATION, else "
                          "$TDSP_TESTDATA/vtest.avi")
     prepare.add_argument("--sizes", default="320,480,640", help="input sides [px], comma separated")
-    prepare.add_argument("--frames", type=int, default=64,
+    prepare.add_argument("--frames", type=int, default=160,
                          help="frames read from the calibration source (1 in 4 held out)")
     prepare.add_argument("--min-agreement", type=float, default=0.95,
                          help="fail below this recall against float32 (IoU >= 0.5)")
