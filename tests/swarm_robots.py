@@ -13,9 +13,12 @@ reorder messages, and bounded inboxes.
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from robot_runtime.attributes import PersonAttributes
 from robot_runtime.clustering.engine import ClusterEngine
@@ -43,6 +46,7 @@ class QueueRadio:
         self.cut: set[frozenset[str]] = set()
         self.filter: Callable[[str, str, str, bytes], bool] | None = None
         self.delivered = 0
+        self.sent_bytes: dict[str, int] = {}  # channel -> payload bytes sent (once per send)
 
     def attach(self, robot: str) -> PeerTransport:
         self.inboxes[robot] = deque(maxlen=INBOX)
@@ -68,6 +72,8 @@ class _RadioPort:
         self._robot = robot
 
     def send(self, channel: str, payload: bytes) -> None:
+        sent = self._radio.sent_bytes
+        sent[channel] = sent.get(channel, 0) + len(payload)
         self._radio.deliver(self._robot, channel, payload)
 
     def poll(self, timeout_s: float) -> list[tuple[str, bytes]]:
@@ -98,15 +104,17 @@ class Robot:
         config: ExchangeConfig | None = None,
         key: bytes = KEY,
         pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        embed: Callable[[Sequence[str]], np.ndarray] = bag_embed,
     ) -> None:
         self.robot_id = robot_id
         self.now = 0.0
         self.pose = pose
+        self.embed = embed
         self.store = Store.open(data_dir / f"{robot_id}.db", StoreConfig(), robot_id)
         self.engine = ClusterEngine(
             ClusteringConfig(),
             robot_id,
-            bag_embed,
+            embed,  # type: ignore[arg-type]
             ConsensusSummarizer(),
             summary_debounce_s=0.0,
             next_seq=self.store.next_seq,
@@ -136,6 +144,8 @@ class Robot:
             t=self.now,
             text=text,
         )
+        if self.embed is not bag_embed:
+            obs = replace(obs, embedding=self.embed([obs.text])[0])
         assignment = self.engine.assign(obs)
         self.store.commit(
             observations=[(obs, assignment.cluster_id)],
@@ -146,7 +156,7 @@ class Robot:
 
     def answer(self, text: str, k: int) -> list[dict[str, Any]]:
         """A base station's query: the ``k`` clusters whose summary is closest to ``text``."""
-        query = bag_embed([text])[0]
+        query = self.embed([text])[0]
         records = self.store.clusters()
         ranked = sorted(records, key=lambda r: -float(r.embedding @ query))[:k]
         return [

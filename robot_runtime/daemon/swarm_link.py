@@ -23,7 +23,7 @@ from robot_runtime.config.exchange import ExchangeConfig
 from robot_runtime.daemon.status import DaemonStatus
 from robot_runtime.errors import ConfigError, InputError
 from robot_runtime.swarm.auth import Envelope
-from robot_runtime.swarm.sync import Exchange, QueryHandler
+from robot_runtime.swarm.sync import Exchange, QueryHandler, RemoteGroup
 from robot_runtime.swarm.transports import open_transport
 from robot_runtime.types import ClusterRecord, MergeRecord, Observation
 from storage.store import Store
@@ -42,6 +42,7 @@ class SwarmSink:
         self._dim: int | None = None  # embedding size [floats], learned from the engine
 
     def _check_dims(self, cluster: ClusterRecord, observations: Sequence[Observation]) -> None:
+        """Refuse embeddings of another size than this robot's (a peer with another embedder)."""
         if self._dim is None:
             self._dim = next((r.embedding.size for r in self._engine.records()[:1]), None)
         sizes = {cluster.embedding.size} | {o.embedding.size for o in observations}
@@ -53,22 +54,44 @@ class SwarmSink:
             )
         self._dim = expected
 
-    def apply_remote(self, cluster: ClusterRecord, observations: Sequence[Observation]) -> None:
-        """Fold a peer's cluster and its new members in, and persist the decision."""
-        self._check_dims(cluster, observations)
-        assignment = self._engine.merge_remote(cluster, observations, self._now())
+    def apply_remote(
+        self, groups: Sequence[RemoteGroup], merges: Sequence[MergeRecord]
+    ) -> set[str]:
+        """Fold one chunk's clusters (with their new members) and merge records into the engine,
+        and persist every decision in one store transaction.
+
+        Returns:
+            Origins whose data was refused (embeddings of another size): nothing of theirs is
+            applied, so the exchange does not mark their range as held.
+        """
+        now = self._now()
+        refused: set[str] = set()
+        observations: list[tuple[Observation, str]] = []
+        records: dict[str, ClusterRecord] = {}
+        decided: list[MergeRecord] = []
+        for cluster, members in groups:
+            try:
+                self._check_dims(cluster, members)
+            except InputError as error:
+                refused |= {o.origin for o in members}
+                logger.warning("swarm: %s", error)
+                continue
+            assignment = self._engine.merge_remote(cluster, members, now)
+            observations += [(o, assignment.cluster_id) for o in members]
+            records.update((r.cluster_id, r) for r in assignment.changed)
+            decided += assignment.merges
+        for merge in merges:
+            if merge.origin in refused:
+                continue
+            update = self._engine.apply_merge(merge, now)
+            records.update((r.cluster_id, r) for r in update.changed)
+            decided += (merge, *update.merges)
         self._store.commit(
-            observations=[(o, assignment.cluster_id) for o in observations],
-            clusters=assignment.changed,
-            merges=assignment.merges,
+            observations=observations, clusters=list(records.values()), merges=decided
         )
         self._status.count("remote_observations", len(observations))
-
-    def apply_remote_merge(self, merge: MergeRecord) -> None:
-        """Apply a peer's merge record to engine and store (idempotent)."""
-        update = self._engine.apply_merge(merge, self._now())
-        self._store.commit(clusters=update.changed, merges=(merge, *update.merges))
-        self._status.count("remote_merges")
+        self._status.count("remote_merges", sum(m.origin not in refused for m in merges))
+        return refused
 
     def note_version(self, origin: str, seq: int) -> None:
         """Record that ``origin``'s events up to ``seq`` are held."""

@@ -24,7 +24,6 @@ import math
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import partial
 from typing import Any, Protocol
 
 from robot_runtime.config.exchange import ExchangeConfig
@@ -46,6 +45,7 @@ CHANNEL_OF_KIND = {
 FAR = 1 << 62  # a sequence beyond any real one: "nothing after this" in a restricted vector
 CHUNK_MARGIN = 512  # envelope overhead reserved in each chunk [bytes]
 FETCH_LIMIT = 256  # events read from the store per origin per chunk
+STREAM_GAP_S = 1.0  # no new request to a peer whose chunks arrived this recently [s]
 REQUESTS_PER_TICK = 4  # sync requests sent per tick at most (an announce flood cannot amplify)
 
 
@@ -61,12 +61,21 @@ class ExchangeStore(Protocol):
     def has_observation(self, obs_id: str) -> bool: ...
 
 
+RemoteGroup = tuple[ClusterRecord, Sequence[Observation]]  # a peer's cluster, its new members
+
+
 class RemoteSink(Protocol):
     """Where received data goes (clustering decides, the store persists)."""
 
-    def apply_remote(self, cluster: ClusterRecord, observations: Sequence[Observation]) -> None: ...
-    def apply_remote_merge(self, merge: MergeRecord) -> None: ...
-    def note_version(self, origin: str, seq: int) -> None: ...
+    def apply_remote(
+        self, groups: Sequence[RemoteGroup], merges: Sequence[MergeRecord]
+    ) -> set[str]:
+        """Fold one chunk's clusters and merge records in; the origins whose data was refused."""
+        ...
+
+    def note_version(self, origin: str, seq: int) -> None:
+        """Every event of ``origin`` up to ``seq`` is held."""
+        ...
 
 
 QueryHandler = Callable[[str, int], list[dict[str, Any]]]
@@ -104,6 +113,7 @@ class _Peer:
     vector: dict[str, int]
     heard_at: float
     last_request: float = -math.inf
+    last_chunk: float = -math.inf  # a sync from this peer is streaming in while recent
 
 
 @dataclass
@@ -203,7 +213,7 @@ class Exchange:
             elif opened.kind == codec.SYNC_REQUEST:
                 self._on_sync_request(opened.sender, codec.decode_sync_request(opened.body), now)
             elif opened.kind == codec.SYNC_CHUNK:
-                self._on_chunk(codec.decode_sync_chunk(opened.body))
+                self._on_chunk(opened.sender, codec.decode_sync_chunk(opened.body), now)
             elif opened.kind == codec.QUERY:
                 self._on_query(opened.sender, codec.decode_query(opened.body))
             elif opened.kind == codec.ANSWER:
@@ -236,11 +246,9 @@ class Exchange:
             return
         mine = self._version_vector()
         lacking = any(seq > mine.get(origin, 0) for origin, seq in announce.vector.items())
-        if (
-            lacking
-            and now - peer.last_request >= self._config.cooldown_s
-            and self._requests_left > 0
-        ):
+        streaming = now - peer.last_chunk < max(2 * self._config.announce_period_s, STREAM_GAP_S)
+        ready = now - peer.last_request >= self._config.cooldown_s and not streaming
+        if lacking and ready and self._requests_left > 0:
             self._requests_left -= 1
             peer.last_request = now
             if self._send(
@@ -366,7 +374,7 @@ class Exchange:
 
     # --- receiving a sync -----------------------------------------------------------------
 
-    def _on_chunk(self, chunk: codec.SyncChunk) -> None:
+    def _on_chunk(self, sender: str, chunk: codec.SyncChunk, now: float) -> None:
         """Apply the usable ranges of a chunk, then record them as held.
 
         A range is usable when this store already holds its origin up to ``from``. An origin
@@ -375,16 +383,24 @@ class Exchange:
         """
         if chunk.to != self.robot_id:
             return
+        peer = self._peers.get(sender)
+        if peer is not None:
+            peer.last_chunk = -math.inf if chunk.last else now
         mine = self._store.version_vector()
         usable = {o for o, (start, _) in chunk.ranges.items() if mine.get(o, 0) >= start}
         self.stats.ranges_skipped += len(chunk.ranges) - len(usable)
-        failed = self._apply_observations(chunk, usable)
-        for merge in chunk.merges:
-            if merge.origin in usable and merge.origin not in failed:
-                if self._apply(
-                    partial(self._sink.apply_remote_merge, merge), {merge.origin}, failed
-                ):
-                    self.stats.merges_received += 1
+        groups, failed = self._new_groups(chunk, usable)
+        merges = [m for m in chunk.merges if m.origin in usable and m.origin not in failed]
+        if groups or merges:
+            try:
+                failed |= self._sink.apply_remote(groups, merges)
+            except (TdspError, ValueError) as error:
+                failed |= usable
+                logger.warning("swarm chunk from %s refused: %s", sender, error)
+        self.stats.observations_received += sum(
+            len(members) for _, members in groups if members[0].origin not in failed
+        )
+        self.stats.merges_received += sum(m.origin not in failed for m in merges)
         for origin in sorted(usable - failed):
             self._sink.note_version(origin, chunk.ranges[origin][1])
         self._vector = None
@@ -392,34 +408,26 @@ class Exchange:
             self.stats.drop("rejected")
         self.stats.chunks_applied += 1
 
-    def _apply_observations(self, chunk: codec.SyncChunk, usable: set[str]) -> set[str]:
-        """Hand new observations to the sink, grouped by cluster; the origins that failed."""
+    def _new_groups(
+        self, chunk: codec.SyncChunk, usable: set[str]
+    ) -> tuple[list[RemoteGroup], set[str]]:
+        """Observations not held yet grouped by (cluster, origin), and the origins of
+        observations that came without their cluster record."""
         clusters = {c.cluster_id: c for c in chunk.clusters}
-        groups: dict[str, list[Observation]] = {}
+        by_key: dict[tuple[str, str], list[Observation]] = {}
         for obs, cluster_id in chunk.observations:
             if obs.origin in usable and not self._store.has_observation(obs.obs_id):
-                groups.setdefault(cluster_id, []).append(obs)
+                by_key.setdefault((cluster_id, obs.origin), []).append(obs)
+        groups: list[RemoteGroup] = []
         failed: set[str] = set()
-        for cluster_id, members in groups.items():
-            origins = {o.origin for o in members}
+        for (cluster_id, origin), members in by_key.items():
             record = clusters.get(cluster_id)
             if record is None:
                 self.stats.drop("chunk_without_cluster")
-                failed |= origins
-                continue
-            if self._apply(partial(self._sink.apply_remote, record, members), origins, failed):
-                self.stats.observations_received += len(members)
-        return failed
-
-    def _apply(self, action: Callable[[], None], origins: set[str], failed: set[str]) -> bool:
-        """Run one sink call; on a refusal remember its origins as failed (never raise)."""
-        try:
-            action()
-        except (TdspError, ValueError) as error:
-            failed |= origins
-            logger.warning("swarm data from %s refused: %s", sorted(origins), error)
-            return False
-        return True
+                failed.add(origin)
+            else:
+                groups.append((record, members))
+        return groups, failed
 
     # --- queries from a base station ------------------------------------------------------
 
