@@ -3,7 +3,7 @@
 ``python -m tests.swarm_ros2_robot ROBOT DATA_DIR NAMESPACE PEOPLE...``: opens a real store in
 DATA_DIR, observes three views of each named person (``tests.clustering_fakes.PEOPLE``), then
 ticks its exchange over ``ros2:///NAMESPACE`` every 50 ms, writing what it holds to
-``DATA_DIR/ROBOT.json`` (``{"identities": {obs_id: cluster_id}, "vector": {...}, "stats"}``)
+``DATA_DIR/ROBOT.json`` (identities ``{obs_id: cluster_id}``, version vector, drop counters)
 whenever that changes, until ``DATA_DIR/stop`` appears (or 120 s pass).
 """
 
@@ -34,7 +34,12 @@ def main(robot_id: str, data_dir: Path, namespace: str, people: list[str]) -> in
             robot.now = time.monotonic()
             robot.exchange.tick(robot.now, timeout_s=0.05)
             state = json.dumps(
-                {"identities": robot.identities(), "vector": robot.store.version_vector()},
+                {
+                    "identities": robot.identities(),
+                    "vector": robot.store.version_vector(),
+                    "dropped": robot.exchange.stats.dropped,
+                    "oversized": transport.dropped_oversized,  # type: ignore[attr-defined]
+                },
                 sort_keys=True,
             )
             if state != last:

@@ -55,6 +55,26 @@ def converged(states: list[dict | None]) -> bool:
     )  # type: ignore[index]
 
 
+def hostile_messages(env: dict[str, str]) -> None:
+    """From a process without the swarm key: a forged sync chunk and a 10 MB message."""
+    code = (
+        "import time\n"
+        "from robot_runtime.swarm import codec\n"
+        "from robot_runtime.swarm.auth import Envelope\n"
+        "from robot_runtime.swarm.transports import open_transport\n"
+        f"t = open_transport('ros2:///{NAMESPACE}', 'mallory', 16_000_000)\n"
+        "time.sleep(1.5)\n"
+        "e = Envelope(b'x' * 32, 'b', 10**12, 60_000)\n"
+        "body = codec.encode_chunk_parts('a', {'b': (0, 99)}, [], [], [], True)\n"
+        "for _ in range(3):\n"
+        "    t.send('sync', e.seal(codec.SYNC_CHUNK, body))\n"
+        "    t.send('sync', bytes(10_000_000))\n"
+        "    time.sleep(0.5)\n"
+        "t.close()\n"
+    )
+    subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, check=True, timeout=60)
+
+
 @pytest.mark.timeout(150)
 def test_three_ros2_robots_converge_and_answer_queries(tmp_path: Path) -> None:
     env = ros_env()
@@ -94,6 +114,22 @@ def test_three_ros2_robots_converge_and_answer_queries(tmp_path: Path) -> None:
         assert frozenset({"a:1", "a:2", "a:3", "b:1", "b:2", "b:3"}) in groups
         assert frozenset({"a:4", "a:5", "a:6", "c:4", "c:5", "c:6"}) in groups
         assert len(groups) == 5
+
+        hostile_messages(env)
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline:
+            states = [read_state(dirs[r], r) for r in SCRIPTS]
+            if all(
+                s and s["oversized"] >= 1 and s["dropped"].get("unauthenticated", 0) >= 1
+                for s in states
+            ):
+                break
+            time.sleep(0.5)
+        for state in states:
+            assert state and state["oversized"] >= 1, states  # 10 MB: dropped before copying
+            assert state["dropped"].get("unauthenticated", 0) >= 1, states  # forged
+            assert len(state["identities"]) == 21  # unchanged
+        assert converged(states)
 
         key_file = tmp_path / "swarm.key"
         key_file.write_bytes(KEY)

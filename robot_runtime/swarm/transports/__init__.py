@@ -21,7 +21,10 @@ def open_transport(
         from robot_runtime.swarm.transports.ros2 import Ros2Transport
 
         return Ros2Transport(
-            namespace=parsed.path or "/swarm", node_name=f"tdsp_{robot_id}", inbox=inbox
+            namespace=parsed.path or "/swarm",
+            node_name=f"tdsp_{robot_id}",
+            inbox=inbox,
+            max_message_bytes=max_message_bytes,
         )
     if parsed.scheme == "relay":
         from robot_runtime.swarm.transports.relay import RelayTransport

@@ -3,7 +3,8 @@
 Announces use best-effort QoS (a lost announce is replaced by the next), sync and query use
 reliable QoS. The node spins in its own thread with its own rclpy context, so several
 transports can live in one process (tests) and nothing here blocks perception; received
-messages wait in a bounded inbox (oldest dropped first, counted).
+messages wait in a bounded inbox (oldest dropped first, counted); a message over
+``max_message_bytes`` is dropped (counted) before it is copied.
 """
 
 from __future__ import annotations
@@ -21,7 +22,14 @@ CHANNEL_QOS = {"announce": "best_effort", "sync": "reliable", "query": "reliable
 
 
 class Ros2Transport:
-    def __init__(self, namespace: str, node_name: str, inbox: int = 1024, depth: int = 64) -> None:
+    def __init__(
+        self,
+        namespace: str,
+        node_name: str,
+        inbox: int = 1024,
+        depth: int = 64,
+        max_message_bytes: int = 16 * 1024 * 1024,
+    ) -> None:
         try:
             import rclpy
             from rclpy.executors import SingleThreadedExecutor
@@ -37,6 +45,8 @@ class Ros2Transport:
         self._lock = threading.Lock()
         self._arrived = threading.Condition(self._lock)
         self.dropped_inbox = 0
+        self.dropped_oversized = 0  # messages over ``max_message_bytes``, never copied
+        self._max_bytes = max_message_bytes
         namespace = "/" + namespace.strip("/")
         self._publishers = {}
         for channel, kind in CHANNEL_QOS.items():
@@ -63,7 +73,12 @@ class Ros2Transport:
                 logger.warning("ROS 2 swarm spin: %s", error)
 
     def _on_message(self, channel: str, msg: object) -> None:
-        payload = bytes(msg.data)  # type: ignore[attr-defined]
+        data = msg.data  # type: ignore[attr-defined]
+        if len(data) > self._max_bytes:
+            with self._lock:
+                self.dropped_oversized += 1
+            return
+        payload = bytes(data)
         with self._lock:
             if len(self._inbox) == self._inbox.maxlen:
                 self.dropped_inbox += 1
