@@ -36,14 +36,15 @@ $(DATA)/vtest.avi:
 	  find x -name vtest.avi -exec cp {} $(CURDIR)/$(DATA)/vtest.avi \; && rm -rf $$tmp
 	test -s $@
 
-# Debian tools the tests drive as real clients: socat (query socket), systemd-analyze (unit check).
-SYSTOOLS := socat systemd-analyze
+# Debian tools the tests drive as real clients: socat (query socket), systemd-analyze (unit check),
+# chromium (headless: every image of the HIL report loads).
+SYSTOOLS := socat systemd-analyze chromium
 .cache/systools:
 	mkdir -p .cache
 	missing=""; for t in $(SYSTOOLS); do command -v $$t >/dev/null || missing="$$missing $$t"; done; \
 	if [ -n "$$missing" ]; then \
 	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
-	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq --no-install-recommends socat systemd; \
+	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq --no-install-recommends socat systemd chromium; \
 	fi
 	touch $@
 
@@ -70,8 +71,11 @@ lint: install
 	$(BIN)/ruff check robot_runtime hil firmware_bridge storage tests
 	$(BIN)/mypy robot_runtime/attributes.py robot_runtime/types.py firmware_bridge storage
 
+# The full grid: the paper's four scenarios and eight-robots, every method of hil/runner/methods.py
+# (the command's default), seeds 0, 1, 2. Resumable: finished runs are kept.
+EXPERIMENT_SCENARIOS := six-people,six-people-nocomm,fifty-people,fifty-people-obstacles,eight-robots
 experiments: models
-	$(BIN)/tdsp hil experiment --out out/experiments
+	$(BIN)/tdsp hil experiment --scenarios $(EXPERIMENT_SCENARIOS) --seeds 3 --out out/experiments
 
 clean:
 	rm -rf $(VENV) .cache out

@@ -9,8 +9,8 @@ from __future__ import annotations
 import argparse
 import importlib
 
-HIL_COMMAND_MODULES: tuple[str, ...] = ("hil.commands.world", "hil.commands.run", "hil.commands.render",
-                                        "hil.commands.experiment")
+HIL_COMMAND_MODULES: tuple[str, ...] = (
+    "hil.commands.world", "hil.commands.run", "hil.commands.render", "hil.commands.experiment")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

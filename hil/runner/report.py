@@ -67,7 +67,8 @@ def print_summary(metrics: dict[str, Any], out: Path) -> None:
           f"(real-time factor {metrics['realtime_factor']:.2f}), peak RSS total "
           f"{metrics.get('peak_rss_total_bytes', 0) / MIB:.0f} MiB\n")
     print(summary_table(metrics))
-    queries = json.loads((out / "queries.json").read_text()) if (out / "queries.json").exists() else {}
+    path = out / "queries.json"
+    queries = json.loads(path.read_text()) if path.exists() else {}
     if queries:
         print("\nThe paper's queries (each robot's best answer):")
         texts = [q["query"] for q in next(iter(queries.values()))]
@@ -211,7 +212,8 @@ def _image_uri(path: Path) -> str | None:
 
 
 def _query_cell(run_dir: Path, robot: str, answer: dict[str, Any] | None) -> str:
-    uri = _image_uri(run_dir / "queries" / answer["image"]) if answer and answer.get("image") else None
+    has_image = bool(answer and answer.get("image"))
+    uri = _image_uri(run_dir / "queries" / answer["image"]) if answer and has_image else None
     image = (f'<img src="{uri}" alt="{html.escape(robot)}">' if uri
              else '<div class="none">no image</div>')
     caption = html.escape(answer["summary"]) if answer else "no cluster"
@@ -233,7 +235,8 @@ def _queries_html(run_dir: Path) -> str:
     for number, text in enumerate(texts):
         cells = [_query_cell(run_dir, robot, answers[number]["answer"])
                  for robot, answers in queries.items()]
-        parts.append(f'<h3>&ldquo;{html.escape(text)}&rdquo;</h3><div class="row">{"".join(cells)}</div>')
+        parts.append(f'<h3>&ldquo;{html.escape(text)}&rdquo;</h3>'
+                     f'<div class="row">{"".join(cells)}</div>')
     return "".join(parts)
 
 
@@ -246,8 +249,10 @@ def _run_rows(runs: Sequence[dict[str, Any]], swarm_only: bool) -> str:
             cells = [metrics["scenario"], metrics["method"], metrics["seed"], row["robot"],
                      *(flat.get(k) for k in FIGURES)]
             style = ' class="swarm"' if row["robot"] == "swarm" and not swarm_only else ""
-            rows.append(f"<tr{style}>" + "".join(f"<td>{html.escape(_fmt(c))}</td>" for c in cells) + "</tr>")
-    header = "".join(f"<th>{html.escape(k)}</th>" for k in ("scenario", "method", "seed", "robot", *FIGURES))
+            tds = "".join(f"<td>{html.escape(_fmt(c))}</td>" for c in cells)
+            rows.append(f"<tr{style}>{tds}</tr>")
+    header = "".join(f"<th>{html.escape(k)}</th>"
+                     for k in ("scenario", "method", "seed", "robot", *FIGURES))
     return f"<table><tr>{header}</tr>{''.join(rows)}</table>"
 
 
@@ -273,7 +278,8 @@ def _grid_body(out: Path, runs: Sequence[dict[str, Any]], run_dirs: Sequence[Pat
         f"<h3 class=\"cell\">{html.escape(_label(m))} ({_link(out, d, 'run report')})</h3>"
         f"{_queries_html(d)}" for m, d in first.values())
     failed = "".join(f"<li>{html.escape(f['scenario'])} / {html.escape(f['method'])} / seed "
-                     f"{f['seed']}: {html.escape(f['error'])}</li>" for f in summary.get("failed", []))
+                     f"{f['seed']}: {html.escape(f['error'])}</li>"
+                     for f in summary.get("failed", []))
     settings = html.escape(json.dumps(summary.get("settings", {}), sort_keys=True))
     links = " ".join(_link(out, d, _label(m)) for m, d in zip(runs, run_dirs, strict=True))
     return f"""<p>{len(runs)} runs; settings {settings}. Mean &plusmn; sample standard deviation

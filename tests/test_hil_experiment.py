@@ -1,0 +1,147 @@
+"""The experiment grid without daemons: statistics, summary layout, resuming and its guards.
+
+Finished runs are hand-made ``metrics.json`` files in the grid's layout, so the grid's resume path
+is what runs: if it ran a cell again, its hand-made figures would be replaced by real ones.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hil.runner.experiment import (
+    ExperimentGrid,
+    load_finished,
+    mean_std,
+    run_dir,
+    run_grid,
+    summarize,
+    validate_grid,
+)
+from robot_runtime.errors import ConfigError
+from tests.test_hil_report import make_run
+
+
+@pytest.mark.parametrize(("values", "mean", "std", "n"), [
+    ([], None, None, 0),
+    ([None, None], None, None, 0),
+    ([0.25], 0.25, None, 1),
+    ([1, 2, 3], 2.0, 1.0, 3),
+    ([None, 2.0, 4.0], 3.0, math.sqrt(2.0), 2),
+    ([0.5, 0.5, 0.5], 0.5, 0.0, 3),
+])
+def test_mean_std(values: list, mean: float | None, std: float | None, n: int) -> None:
+    stat = mean_std(values)
+    assert stat["n"] == n
+    assert stat["mean"] == pytest.approx(mean) if mean is not None else stat["mean"] is None
+    assert stat["std"] == pytest.approx(std) if std is not None else stat["std"] is None
+
+
+def finished_grid(out: Path, cells: dict[tuple[str, str, int], float], minutes: float | None,
+                  detector: str = "int8") -> None:
+    for (scenario, method, seed), purity in cells.items():
+        directory = run_dir(out, scenario, method, seed)
+        make_run(directory, scenario, method, seed, purity)
+        (directory / "request.json").write_text(json.dumps({
+            "scenario": scenario, "method": method, "seed": seed, "minutes": minutes,
+            "detector": detector, "input_size": 320}))
+
+
+CELLS = {("smoke", "td-sp", 0): 0.2, ("smoke", "td-sp", 1): 0.4, ("smoke", "td-sp", 2): 0.9,
+         ("smoke", "paper", 0): 0.1, ("smoke", "paper", 1): 0.1, ("smoke", "paper", 2): 0.4}
+
+
+def test_summary_layout_and_figures(tmp_path: Path) -> None:
+    finished_grid(tmp_path, CELLS, minutes=0.5)
+    runs = [load_finished(run_dir(tmp_path, *cell)) for cell in CELLS]
+    dirs = [run_dir(tmp_path, *cell) for cell in CELLS]
+    summary = summarize(runs, dirs, tmp_path)
+    cell = summary["results"]["smoke"]["td-sp"]
+    assert list(summary["results"]["smoke"]) == ["td-sp", "paper"]
+    assert cell["seeds"] == [0, 1, 2]
+    assert cell["runs"] == ["smoke/td-sp/seed-0", "smoke/td-sp/seed-1", "smoke/td-sp/seed-2"]
+    assert cell["swarm"]["purity"]["mean"] == pytest.approx(0.5)
+    assert cell["swarm"]["purity"]["std"] == pytest.approx(math.sqrt((0.09 + 0.01 + 0.16) / 2))
+    assert cell["swarm"]["normalized_purity"]["mean"] == pytest.approx(0.4)
+    assert set(cell["swarm"]["cmc"]) == {"1", "5", "10", "20"}
+    cmc1 = cell["swarm"]["cmc"]["1"]
+    assert (cmc1["mean"], cmc1["std"], cmc1["n"]) == (pytest.approx(0.7), pytest.approx(0.0), 3)
+    assert cell["realtime_factor"]["mean"] == pytest.approx((60 / 50 + 60 / 51 + 60 / 52) / 3)
+    assert cell["peak_rss_total_bytes"]["mean"] == 800 * 2**20
+    assert cell["peak_rss_robot_max_bytes"]["mean"] == 400 * 2**20
+    assert summary["results"]["smoke"]["paper"]["swarm"]["purity"]["mean"] == pytest.approx(0.2)
+    assert len(summary["runs"]) == 6 and summary["failed"] == []
+
+
+def test_grid_reuses_finished_runs(tmp_path: Path) -> None:
+    finished_grid(tmp_path, CELLS, minutes=0.5)
+    before = {p: p.stat().st_mtime_ns for p in tmp_path.glob("*/*/*/metrics.json")}
+    grid = ExperimentGrid(scenarios=("smoke",), methods=("td-sp", "paper"), seeds=(0, 1, 2),
+                          out=tmp_path, minutes=0.5, progress=False)
+    result = run_grid(grid)
+    assert result.failed == []
+    assert [m["swarm"]["purity"] for m in result.runs] == list(CELLS.values())  # not re-run
+    assert {p: p.stat().st_mtime_ns for p in before} == before
+    written = json.loads((tmp_path / "summary.json").read_text())
+    assert written["results"]["smoke"]["paper"]["swarm"]["purity"]["mean"] == pytest.approx(0.2)
+    assert written["settings"] == {"minutes": 0.5, "detector": "int8", "input_size": 320}
+    assert "smoke / paper / seed 2" in (tmp_path / "report.html").read_text()
+
+
+def test_resuming_with_other_settings_is_refused(tmp_path: Path) -> None:
+    finished_grid(tmp_path, {("smoke", "td-sp", 0): 0.5}, minutes=0.5)
+    grid = ExperimentGrid(scenarios=("smoke",), methods=("td-sp",), seeds=(0,), out=tmp_path,
+                          minutes=2.0, progress=False)
+    with pytest.raises(ConfigError, match="minutes: made with 0.5, asked 2.0"):
+        run_grid(grid)
+    other = ExperimentGrid(scenarios=("smoke",), methods=("td-sp",), seeds=(0,), out=tmp_path,
+                           minutes=0.5, detector="fp32", progress=False)
+    with pytest.raises(ConfigError, match="detector: made with 'int8', asked 'fp32'"):
+        run_grid(other)
+
+
+def test_unfinished_runs_are_not_finished(tmp_path: Path) -> None:
+    target = run_dir(tmp_path, "smoke", "td-sp", 0)
+    partial = target.with_name("seed-0.partial")
+    make_run(partial, "smoke", "td-sp", 0, 0.5)  # interrupted before the rename
+    assert load_finished(target) is None
+    target.mkdir()
+    (target / "metrics.json").write_text('{"scenario": "smo')  # torn write
+    assert load_finished(target) is None
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"methods": ("td-sp", "nope")}, "--methods: expected some of"),
+    ({"methods": ()}, "at least one of each"),
+    ({"scenarios": ("no-such-scenario",)}, "unknown scenario 'no-such-scenario'"),
+    ({"seeds": ()}, "--seeds: expected at least one seed"),
+    ({"seeds": (-1, 0)}, "--seeds: expected at least one seed >= 0"),
+])
+def test_grid_is_validated_before_running(tmp_path: Path, change: dict, message: str) -> None:
+    fields = {"scenarios": ("smoke",), "methods": ("td-sp",), "seeds": (0,), "out": tmp_path,
+              **change}
+    with pytest.raises(ConfigError, match=message):
+        validate_grid(ExperimentGrid(**fields))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_command_summarizes_a_finished_grid(tmp_path: Path) -> None:
+    cells = {k: v for k, v in CELLS.items() if k[2] < 2}
+    finished_grid(tmp_path, cells, minutes=None)
+    done = subprocess.run(
+        [sys.executable, "-m", "robot_runtime.cli", "hil", "experiment", "--scenarios", "smoke",
+         "--methods", "td-sp,paper", "--seeds", "2", "--out", str(tmp_path), "--no-progress"],
+        capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    header = lines[0].split()
+    td_sp = next(line.split() for line in lines if line.split()[:2] == ["smoke", "td-sp"])
+    assert td_sp[header.index("purity")] == "0.3±0.14"  # seeds 0 and 1: 0.2, 0.4
+    assert td_sp[header.index("seeds")] == "2"
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["results"]["smoke"]["td-sp"]["seeds"] == [0, 1]
