@@ -133,7 +133,13 @@ class Robot:
             query_handler=self.answer,
         )
 
-    def observe(self, attributes: PersonAttributes, track_id: int, text: str | None = None) -> str:
+    def observe(
+        self,
+        attributes: PersonAttributes,
+        track_id: int,
+        text: str | None = None,
+        thumbnail: bytes | None = None,
+    ) -> str:
         """One scripted observation through the engine into the store; its cluster id."""
         self.now += 1.0
         obs = observation(
@@ -146,6 +152,8 @@ class Robot:
         )
         if self.embed is not bag_embed:
             obs = replace(obs, embedding=self.embed([obs.text])[0])
+        if thumbnail is not None:
+            obs = replace(obs, thumbnail=thumbnail)
         assignment = self.engine.assign(obs)
         self.store.commit(
             observations=[(obs, assignment.cluster_id)],
@@ -165,7 +173,7 @@ class Robot:
                 "summary": r.summary,
                 "score": float(r.embedding @ query),
                 "members": r.member_count,
-                "thumbnail": None,
+                "thumbnail": self.store.thumbnail(r.cluster_id),
             }
             for r in ranked
         ]

@@ -8,10 +8,12 @@ from pathlib import Path
 
 import pytest
 
+from robot_runtime.ports import PeerTransport
 from robot_runtime.swarm import codec
+from robot_runtime.swarm.auth import Envelope
 from robot_runtime.types import MergeRecord
-from tests.clustering_fakes import PEOPLE
-from tests.swarm_robots import QueueRadio, Robot, exchange_config, partition, run, scripted
+from tests.clustering_fakes import JPEG_1PX, PEOPLE
+from tests.swarm_robots import KEY, QueueRadio, Robot, exchange_config, partition, run, scripted
 
 
 @pytest.fixture
@@ -240,3 +242,82 @@ def test_cooldown_limits_syncs_per_pair(tmp_path: Path, radio: QueueRadio) -> No
     b.now += 30.0
     run([a, b], ticks=5, until_quiet=False)
     assert b.exchange.stats.syncs_requested == 2 and len(b.identities()) == 4
+
+
+@pytest.mark.parametrize("share", [False, True])
+def test_thumbnails_travel_only_when_shared(tmp_path: Path, radio: QueueRadio, share: bool) -> None:
+    a, b = robots(tmp_path, radio, "ab", share_images=share, max_message_bytes=8192)
+    for _ in range(2):
+        a.observe(PEOPLE["green"], track_id=1, thumbnail=JPEG_1PX)
+    big = JPEG_1PX + bytes(10_000)  # stored (< 12 kB), but larger than a message here
+    a.observe(PEOPLE["red"], track_id=2, thumbnail=big)
+    assert a.store.thumbnail(a.identities()["a:3"]) == big
+    run([a, b])
+    assert len(b.identities()) == 3  # the big one's observation travels without its image
+    assert b.store.thumbnail(b.identities()["a:1"]) == (JPEG_1PX if share else None)
+    assert b.store.thumbnail(b.identities()["a:3"]) is None
+    assert a.exchange.stats.send_failures == 0
+
+
+def station(radio: QueueRadio) -> tuple[Envelope, PeerTransport]:
+    """A base station with a fresh id (a reused id with a reused counter would be a replay)."""
+    name = f"station-{len(radio.inboxes)}-{radio.delivered}"
+    return Envelope(KEY, name, 0, 60_000), radio.attach(name)
+
+
+def ask(radio: QueueRadio, robot: Robot, text: str, k: int = 2) -> list[dict]:
+    envelope, port = station(radio)
+    port.send("query", envelope.seal(codec.QUERY, codec.encode_query(codec.Query("q1", text, k))))
+    robot.tick()
+    answers = []
+    for _, wire in port.poll(0):
+        opened = envelope.open(wire)
+        if opened.kind == codec.ANSWER:
+            answers.append(codec.decode_answer(opened.body))
+    port.close()
+    assert len(answers) == 1 and answers[0].qid == "q1" and answers[0].to == envelope.sender
+    return answers[0].results
+
+
+@pytest.mark.parametrize("share", [False, True])
+def test_query_answers_carry_thumbnails_only_when_shared(
+    tmp_path: Path, radio: QueueRadio, share: bool
+) -> None:
+    (a,) = robots(tmp_path, radio, "a", share_images=share)
+    a.observe(PEOPLE["green"], track_id=1, thumbnail=JPEG_1PX)
+    a.observe(PEOPLE["red"], track_id=2)
+    results = ask(radio, a, "a woman with long hair in a green t-shirt and blue jeans")
+    assert results[0]["cluster_id"] == a.identities()["a:1"] and len(results) == 2
+    assert results[0]["thumbnail"] == (JPEG_1PX if share else None)
+
+
+def test_an_answer_too_big_for_a_message_goes_without_images(
+    tmp_path: Path, radio: QueueRadio
+) -> None:
+    (a,) = robots(tmp_path, radio, "a", share_images=True)
+    for track, name in enumerate(PEOPLE, 1):  # 5 x 11 kB of thumbnails > 60 kB with the rest
+        a.observe(PEOPLE[name], track_id=track, thumbnail=JPEG_1PX + bytes(11_500))
+    a.observe(
+        PEOPLE["green"],
+        track_id=9,
+        text="someone else entirely",
+        thumbnail=JPEG_1PX + bytes(11_500),
+    )
+    results = ask(radio, a, "green t-shirt", k=6)
+    assert len(results) == 6 and all(r["thumbnail"] is None for r in results)
+    assert a.exchange.stats.send_failures == 0
+    assert ask(radio, a, "green t-shirt", k=1)[0]["thumbnail"] is not None
+
+
+def test_a_failing_query_handler_is_counted(tmp_path: Path, radio: QueueRadio) -> None:
+    (a,) = robots(tmp_path, radio, "a")
+
+    def broken(text: str, k: int) -> list[dict]:
+        raise RuntimeError("index is being rebuilt")
+
+    a.exchange._query_handler = broken
+    envelope, port = station(radio)
+    port.send("query", envelope.seal(codec.QUERY, codec.encode_query(codec.Query("q", "x", 1))))
+    a.tick()
+    assert a.exchange.stats.dropped == {"query_failed": 1}
+    a.observe(PEOPLE["green"], track_id=1)  # still perceiving

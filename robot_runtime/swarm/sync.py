@@ -306,13 +306,16 @@ class Exchange:
             events, exhausted = self._events(origin, start, mine)
             reached = start
             for seq, item, cluster_id, encoded in events:
-                extra = len(codec.pack(encoded))
+                cluster_body = None
                 if cluster_id is not None and cluster_id not in clusters:
                     record = self._store.get_cluster(cluster_id)
                     cluster_body = codec.encode_cluster(record) if record else None
-                    extra += len(codec.pack(cluster_body)) if cluster_body else 0
-                else:
-                    cluster_body = None
+                extra = len(codec.pack(encoded)) + (
+                    len(codec.pack(cluster_body)) if cluster_body else 0
+                )
+                if used + extra > budget and encoded.get("th"):  # the thumbnail stays home
+                    extra -= len(encoded["th"])
+                    encoded = {**encoded, "th": None}
                 if used + extra > budget:
                     if not observations and not merges:
                         logger.warning(
@@ -432,10 +435,19 @@ class Exchange:
     # --- queries from a base station ------------------------------------------------------
 
     def _on_query(self, sender: str, query: codec.Query) -> None:
+        """Answer a base station; thumbnails only when shared and when they fit a message."""
         if self._query_handler is None:
             return
-        results = self._query_handler(query.text, query.k)
+        try:
+            results = self._query_handler(query.text, query.k)
+        except Exception as error:  # a failing query must never stop the exchange
+            self.stats.drop("query_failed")
+            logger.warning("swarm query %r failed: %s", query.text[:80], error)
+            return
         if not self._config.share_images:
             results = [{**r, "thumbnail": None} for r in results]
-        answer = codec.Answer(qid=query.qid, to=sender, results=results)
-        self._send(codec.ANSWER, codec.encode_answer(answer))
+        body = codec.encode_answer(codec.Answer(qid=query.qid, to=sender, results=results))
+        if len(body) > self._config.max_message_bytes - CHUNK_MARGIN:  # answer without images
+            results = [{**r, "thumbnail": None} for r in results]
+            body = codec.encode_answer(codec.Answer(qid=query.qid, to=sender, results=results))
+        self._send(codec.ANSWER, body)
