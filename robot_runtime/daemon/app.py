@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from robot_runtime.config import DaemonConfig
+from robot_runtime.daemon.memory import TRIM_PERIOD_S, limit_malloc_arenas, release_free_memory
 from robot_runtime.daemon.notify import SystemdNotifier, watchdog_period_s
 from robot_runtime.daemon.perception import FramePerception
 from robot_runtime.daemon.status import DaemonStatus
@@ -50,7 +51,7 @@ class App:
         self.notifier = SystemdNotifier()
         self._started: list[Step] = []
         self._threads: list[threading.Thread] = []
-        self._last_progress = time.monotonic()
+        self._alive: dict[str, float] = {}  # loop name -> its last iteration [monotonic s]
         self._now: Callable[[], float] = time.monotonic
         self._frame_t = 0.0
         self.store: Any = None
@@ -79,10 +80,14 @@ class App:
         return steps
 
     def start(self) -> None:
+        limit_malloc_arenas()
         for name, start, stop in self.steps():
             logger.info("starting %s", name)
             start()
             self._started.append((name, start, stop))
+            if name == "models":
+                release_free_memory()  # the models' load-time garbage (see memory.py)
+        release_free_memory()
         self.notifier.ready()
         logger.info("robot %s ready (%s)", self.robot_id, self.config.pipeline.scheduling)
 
@@ -212,7 +217,6 @@ class App:
         self._now = lambda: self._frame_t
         while not self.stop_event.is_set():
             lockstep_round(self)
-            self._progress()
 
     def _threaded_loops(self) -> None:
         from robot_runtime.daemon.loops import camera_loop, identity_loop
@@ -222,9 +226,13 @@ class App:
             thread.start()
             self._threads.append(thread)
         period = watchdog_period_s() or 1.0
+        next_trim = time.monotonic() + TRIM_PERIOD_S
         while not self.stop_event.wait(period):
-            if time.monotonic() - self._last_progress < self.config.pipeline.watchdog_stall_s:
+            if self.loops_alive():
                 self.notifier.watchdog()
+            if time.monotonic() >= next_trim:
+                release_free_memory()
+                next_trim = time.monotonic() + TRIM_PERIOD_S
         if self.error is not None:
             raise self.error
 
@@ -241,11 +249,21 @@ class App:
                 self.stop_event.set()
         return run
 
-    def _progress(self) -> None:
-        self._last_progress = time.monotonic()
-        if self.config.pipeline.scheduling == "lockstep":
-            return
-        self.notifier.watchdog()
+    def beat(self, loop: str) -> None:
+        """A loop says it is alive (once per iteration, whether or not a frame or crop came)."""
+        self._alive[loop] = time.monotonic()
+
+    def loops_alive(self) -> bool:
+        """Every loop thread iterated within ``pipeline.watchdog_stall_s``: ping the watchdog.
+
+        A stalled camera does not count as dead (the camera loop still iterates, the source
+        reopens the device and ``tdsp status`` reports the stall); a loop stuck in a model call
+        or dead does, and systemd then restarts the daemon.
+        """
+        now = time.monotonic()
+        stall_s = self.config.pipeline.watchdog_stall_s
+        return all(thread.is_alive() and now - self._alive.get(thread.name, 0.0) < stall_s
+                   for thread in self._threads)
 
     # --- status ---------------------------------------------------------------------------
 

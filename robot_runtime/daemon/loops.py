@@ -11,6 +11,8 @@ import logging
 import time
 from typing import TYPE_CHECKING
 
+from robot_runtime.errors import EndOfStream
+
 if TYPE_CHECKING:
     from robot_runtime.daemon.app import App
 
@@ -25,15 +27,17 @@ def camera_loop(app: App) -> None:
     """Frames in, tracks and key-frame crops out; never waits for the describer."""
     assert app.perception is not None
     while not app.stop_event.is_set():
+        app.beat("camera")
         start = time.perf_counter()
         frame = app.camera.read(CAMERA_TIMEOUT_S)
         if frame is None:
+            if getattr(app.camera, "ended", False):
+                raise EndOfStream(f"camera {app.config.camera.url} ended")
             continue
         app.status.time("camera", time.perf_counter() - start)
         app.status.count("frames")
         app._frame_t = frame.t
         app.perception.process(frame)
-        app._progress()
 
 
 def identity_loop(app: App) -> None:
@@ -41,6 +45,7 @@ def identity_loop(app: App) -> None:
     assert app.perception is not None
     next_exchange = 0.0
     while not app.stop_event.is_set():
+        app.beat("identity")
         crop = app.perception.take_crop()
         now = time.monotonic()
         if crop is not None:

@@ -19,23 +19,35 @@ class SystemdNotifier:
         if address.startswith("@"):
             address = "\0" + address[1:]
         self._address = address or None
+        self.failures = 0  # notifications that could not be sent
+        self._failing = False
 
     @property
     def enabled(self) -> bool:
         return self._address is not None
 
     def notify(self, state: str) -> bool:
-        """Send ``state`` (e.g. ``"READY=1"``); False when not under systemd or on failure."""
+        """Send ``state`` (e.g. ``"READY=1"``); False when not under systemd or on failure.
+
+        Never blocks: a receiver that does not read (its queue holds ``net.unix.max_dgram_qlen``
+        datagrams, 10 by default) must not stall the loop that pings, nor the daemon's stop.
+        Failures are counted and logged once until a send succeeds again.
+        """
         if self._address is None:
             return False
         try:
             with socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM) as sock:
+                sock.setblocking(False)
                 sock.connect(self._address)
-                sock.sendall(state.encode())
-            return True
+                sock.send(state.encode())
         except OSError as error:
-            logger.warning("sd_notify %r failed: %s", state, error)
+            self.failures += 1
+            if not self._failing:
+                logger.warning("sd_notify %r failed: %s", state, error)
+            self._failing = True
             return False
+        self._failing = False
+        return True
 
     def ready(self) -> bool:
         return self.notify("READY=1")
