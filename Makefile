@@ -56,7 +56,7 @@ $(CALIBRATION)/gt.jsonl: | $(STAMP)
 	$(BIN)/tdsp hil render fifty-people --robot 0 --frames 240 --seed 1000 --out $(CALIBRATION)
 
 models: install $(CALIBRATION)/gt.jsonl
-	$(BIN)/tdsp models list | grep -q "person-int8-320" || $(BIN)/tdsp models prepare --calibration $(CALIBRATION) --sizes 320,640
+	$(BIN)/tdsp models list | grep -q "person-int8-320" || $(BIN)/tdsp models prepare --calibration $(CALIBRATION) --sizes 320
 
 demo: models
 	$(BIN)/tdsp hil demo --out out/demo

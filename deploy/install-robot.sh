@@ -80,12 +80,13 @@ fi
 run "$PREFIX/venv/bin/tdsp" check-config /etc/tdsp/robot.toml
 
 echo "== models (as tdsp, into /var/lib/tdsp)"
-if [ "$DRY_RUN" = 1 ] || "$PREFIX/venv/bin/tdsp" models --help >/dev/null 2>&1; then
-  run runuser -u tdsp -- env TDSP_MODELS_DIR=/var/lib/tdsp/models \
-    "$PREFIX/venv/bin/tdsp" models prepare --out /var/lib/tdsp/models
-else
-  echo "   warning: this tdsp has no 'models' command; models are prepared at first start" >&2
-fi
+# Calibration frames: rendered HIL frames of a seed no evaluation uses (the int8 detector is
+# verified against fp32 on held-out frames of the same set before it is installed).
+CALIBRATION=/var/lib/tdsp/calibration
+run runuser -u tdsp -- "$PREFIX/venv/bin/tdsp" hil render fifty-people --robot 0 --frames 240 \
+  --seed 1000 --out "$CALIBRATION"
+run runuser -u tdsp -- env TDSP_MODELS_DIR=/var/lib/tdsp/models \
+  "$PREFIX/venv/bin/tdsp" models prepare --calibration "$CALIBRATION" --out /var/lib/tdsp/models
 
 echo "== systemd unit"
 run install -m 0644 "$SRC/deploy/tdsp.service" /etc/systemd/system/tdsp.service

@@ -16,7 +16,9 @@ class DetectorConfig(Section):
         description="'int8' (prepared by `tdsp models prepare`), 'fp32', or a path to an "
         "ultralytics YOLOv8/11 ONNX export",
     )
-    input_size: Literal[320, 480, 640] = Field(480, description="Letterboxed input side [px]")
+    input_size: Literal[320, 480, 640] = Field(
+        320, description="Letterboxed input side [px] (int8 at 320: ~17 ms on one core)"
+    )
     threads: int = Field(1, ge=1, le=16, description="onnxruntime intra-op threads")
     score_threshold: float = Field(
         0.25, ge=0.0, le=1.0, description="Minimum class score kept before NMS"
