@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from robot_runtime.ports import PeerTransport
-from robot_runtime.swarm import codec
+from robot_runtime.swarm import chunks, codec
 from robot_runtime.swarm.auth import Envelope
 from robot_runtime.types import MergeRecord
 from tests.clustering_fakes import JPEG_1PX, PEOPLE
@@ -321,3 +321,18 @@ def test_a_failing_query_handler_is_counted(tmp_path: Path, radio: QueueRadio) -
     a.tick()
     assert a.exchange.stats.dropped == {"query_failed": 1}
     a.observe(PEOPLE["green"], track_id=1)  # still perceiving
+
+
+def test_store_reads_truncated_per_chunk_still_cover_everything(
+    tmp_path: Path, radio: QueueRadio, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With the store read in slices of 4 events, ranges only claim what was read."""
+    monkeypatch.setattr(chunks, "FETCH_LIMIT", 4)
+    a, b = robots(tmp_path, radio, "ab")
+    for track in range(1, 11):
+        for _ in range(3):
+            b.observe(PEOPLE[list(PEOPLE)[track % 5]], track_id=track, text=f"visitor {track}")
+    run([a, b])
+    assert len(a.identities()) == 30
+    assert_no_holes(a)
+    assert_same_identities([a, b])

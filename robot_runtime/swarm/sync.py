@@ -12,7 +12,8 @@ records ``to``. An encounter that ends half-way resumes next time from the recei
 Applying data is idempotent: an observation already held is skipped, a merge already applied
 changes nothing.
 
-The engine does no I/O of its own: it reads the store through :class:`ExchangeStore`, hands new
+The engine does no I/O of its own: it reads the store through
+:class:`~robot_runtime.swarm.chunks.ExchangeStore` (chunks are built in :mod:`.chunks`), hands new
 data to a :class:`RemoteSink` (clustering + store writes, the daemon's job), and sends through a
 :class:`~robot_runtime.ports.PeerTransport`.
 """
@@ -22,7 +23,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import OrderedDict
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -31,6 +32,16 @@ from robot_runtime.errors import ProtocolError, TdspError
 from robot_runtime.ports import PeerTransport
 from robot_runtime.swarm import codec
 from robot_runtime.swarm.auth import DropReason, Envelope
+from robot_runtime.swarm.chunks import CHUNK_MARGIN, ChunkBuilder, ExchangeStore
+
+__all__ = [
+    "Exchange",
+    "ExchangeStats",
+    "ExchangeStore",
+    "QueryHandler",
+    "RemoteGroup",
+    "RemoteSink",
+]
 from robot_runtime.types import ClusterRecord, MergeRecord, Observation
 
 logger = logging.getLogger(__name__)
@@ -42,23 +53,8 @@ CHANNEL_OF_KIND = {
     codec.QUERY: "query",
     codec.ANSWER: "query",
 }
-FAR = 1 << 62  # a sequence beyond any real one: "nothing after this" in a restricted vector
-CHUNK_MARGIN = 512  # envelope overhead reserved in each chunk [bytes]
-FETCH_LIMIT = 256  # events read from the store per origin per chunk
 STREAM_GAP_S = 1.0  # no new request to a peer whose chunks arrived this recently [s]
 REQUESTS_PER_TICK = 4  # sync requests sent per tick at most (an announce flood cannot amplify)
-
-
-class ExchangeStore(Protocol):
-    """What the exchange reads from the robot's store."""
-
-    def version_vector(self) -> dict[str, int]: ...
-    def observations_after(
-        self, vector: Mapping[str, int], limit: int
-    ) -> list[tuple[Observation, str]]: ...
-    def merges_after(self, vector: Mapping[str, int], limit: int) -> list[MergeRecord]: ...
-    def get_cluster(self, cluster_id: str) -> ClusterRecord | None: ...
-    def has_observation(self, obs_id: str) -> bool: ...
 
 
 RemoteGroup = tuple[ClusterRecord, Sequence[Observation]]  # a peer's cluster, its new members
@@ -151,6 +147,7 @@ class Exchange:
         self._outbound: OrderedDict[str, _Outbound] = OrderedDict()
         self._max_peers = max_peers
         self._chunks_per_tick = chunks_per_tick
+        self._chunks = ChunkBuilder(store, config.max_message_bytes, config.share_images)
         self._requests_per_tick = requests_per_tick
         self._requests_left = requests_per_tick
         self._vector: dict[str, int] | None = None  # this tick's version vector (cached)
@@ -281,99 +278,12 @@ class Exchange:
         for peer in list(self._outbound):
             while budget > 0 and peer in self._outbound:
                 session = self._outbound[peer]
-                body, last = self._build_chunk(peer, session.cursor)
+                body, last = self._chunks.next_chunk(peer, session.cursor)
                 budget -= 1
                 if body is not None and self._send(codec.SYNC_CHUNK, body):
                     self.stats.chunks_sent += 1
                 if last or body is None:
                     del self._outbound[peer]
-
-    def _build_chunk(self, peer: str, cursor: dict[str, int]) -> tuple[bytes | None, bool]:
-        """The next chunk for ``peer`` (advancing ``cursor``); ``last`` when nothing is left."""
-        mine = self._store.version_vector()
-        pending = sorted(o for o, seq in mine.items() if seq > cursor.get(o, 0))
-        if not pending:
-            return None, True
-        budget = self._config.max_message_bytes - CHUNK_MARGIN
-        ranges: dict[str, tuple[int, int]] = {}
-        observations: list[dict] = []
-        merges: list[dict] = []
-        clusters: dict[str, dict] = {}
-        used = 64
-        complete = True
-        for origin in pending:
-            start = cursor.get(origin, 0)
-            events, exhausted = self._events(origin, start, mine)
-            reached = start
-            for seq, item, cluster_id, encoded in events:
-                cluster_body = None
-                if cluster_id is not None and cluster_id not in clusters:
-                    record = self._store.get_cluster(cluster_id)
-                    cluster_body = codec.encode_cluster(record) if record else None
-                extra = len(codec.pack(encoded)) + (
-                    len(codec.pack(cluster_body)) if cluster_body else 0
-                )
-                if used + extra > budget and encoded.get("th"):  # the thumbnail stays home
-                    extra -= len(encoded["th"])
-                    encoded = {**encoded, "th": None}
-                if used + extra > budget:
-                    if not observations and not merges:
-                        logger.warning(
-                            "event %s:%d exceeds the message bound; skipped", origin, seq
-                        )
-                        reached = seq
-                        continue
-                    complete = False
-                    break
-                used += extra
-                reached = seq
-                (observations if isinstance(item, Observation) else merges).append(encoded)
-                if cluster_body is not None and cluster_id is not None:
-                    clusters[cluster_id] = cluster_body
-            else:
-                if exhausted:
-                    reached = mine[origin]
-                else:
-                    complete = False
-            if reached > start:
-                ranges[origin] = (start, reached)
-                cursor[origin] = reached
-            if not complete:
-                break
-        if not ranges:
-            return None, True
-        last = complete and all(cursor.get(o, 0) >= s for o, s in mine.items())
-        body = codec.encode_chunk_parts(
-            peer, ranges, observations, list(clusters.values()), merges, last
-        )
-        return body, last
-
-    def _events(self, origin: str, start: int, mine: Mapping[str, int]) -> tuple[list[tuple], bool]:
-        """This origin's events after ``start`` in sequence order, and whether that was all."""
-        restricted = {o: (start if o == origin else FAR) for o in mine}
-        obs = sorted(
-            self._store.observations_after(restricted, FETCH_LIMIT), key=lambda p: p[0].seq
-        )
-        merges = sorted(self._store.merges_after(restricted, FETCH_LIMIT), key=lambda m: m.seq)
-        share = self._config.share_images
-        events: list[tuple] = [
-            (o.seq, o, c, codec.encode_observation(o, c, share))
-            for o, c in obs
-            if o.origin == origin and o.seq > start
-        ]
-        events += [
-            (m.seq, m, None, codec.encode_merge(m))
-            for m in merges
-            if m.origin == origin and m.seq > start
-        ]
-        events.sort(key=lambda e: e[0])
-        bounds = ([obs[-1][0].seq] if len(obs) >= FETCH_LIMIT else []) + (
-            [merges[-1].seq] if len(merges) >= FETCH_LIMIT else []
-        )
-        exhausted = not bounds
-        if bounds:  # only the prefix below both truncation points is known complete
-            events = [e for e in events if e[0] <= min(bounds)]
-        return events, exhausted
 
     # --- receiving a sync -----------------------------------------------------------------
 
