@@ -211,3 +211,26 @@ def test_sync_request_flood_serves_bounded_work(pair: tuple[QueueRadio, Robot, R
     a.tick()
     assert a.exchange.stats.chunks_sent - sent <= a.exchange._chunks_per_tick
     assert len(a.exchange._outbound) <= 64
+
+
+class BrokenLink:
+    """A transport whose link is gone: every call raises."""
+
+    def send(self, channel: str, payload: bytes) -> None:
+        raise OSError("link down")
+
+    def poll(self, timeout_s: float) -> list[tuple[str, bytes]]:
+        raise OSError("link down")
+
+    def close(self) -> None: ...
+
+
+def test_a_broken_transport_never_stops_the_caller(tmp_path: Path) -> None:
+    robot = Robot("a", tmp_path, BrokenLink(), exchange_config())
+    robot.observe(PEOPLE["green"], track_id=1)
+    for _ in range(3):
+        robot.tick()
+    assert robot.exchange.stats.receive_failures == 3
+    assert robot.exchange.stats.send_failures == 3  # the announces
+    robot.observe(PEOPLE["green"], track_id=1)
+    assert len(robot.identities()) == 2

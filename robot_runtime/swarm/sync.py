@@ -91,6 +91,7 @@ class ExchangeStats:
     observations_received: int = 0
     merges_received: int = 0
     send_failures: int = 0
+    receive_failures: int = 0
     dropped: dict[str, int] = field(default_factory=dict)
 
     def drop(self, reason: str) -> None:
@@ -169,7 +170,13 @@ class Exchange:
         """
         self._vector = None
         self._requests_left = self._requests_per_tick
-        for channel, wire in self._transport.poll(timeout_s):
+        try:
+            messages = self._transport.poll(timeout_s)
+        except Exception as error:  # a broken link must never stop the caller
+            self.stats.receive_failures += 1
+            logger.warning("swarm receive failed: %s", error)
+            messages = []
+        for channel, wire in messages:
             self._receive(channel, wire, now)
         if now - self._last_announce >= self._config.announce_period_s:
             self._last_announce = now
