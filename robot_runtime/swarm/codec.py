@@ -328,6 +328,11 @@ def encode_chunk_parts(
     )
 
 
+def chunk_recipient(data: bytes) -> str:
+    """The ``to`` of a chunk body, without decoding its events (chunks for others are skipped)."""
+    return _ident(unpack(data), "to")
+
+
 def decode_sync_chunk(data: bytes) -> SyncChunk:
     body = unpack(data)
     ranges_raw = _field(body, "ranges", dict)

@@ -217,7 +217,8 @@ class Exchange:
             elif opened.kind == codec.SYNC_REQUEST:
                 self._on_sync_request(opened.sender, codec.decode_sync_request(opened.body), now)
             elif opened.kind == codec.SYNC_CHUNK:
-                self._on_chunk(opened.sender, codec.decode_sync_chunk(opened.body), now)
+                if codec.chunk_recipient(opened.body) == self.robot_id:  # others': skip decoding
+                    self._on_chunk(opened.sender, codec.decode_sync_chunk(opened.body), now)
             elif opened.kind == codec.QUERY:
                 self._on_query(opened.sender, codec.decode_query(opened.body))
             elif opened.kind == codec.ANSWER:
