@@ -39,6 +39,8 @@ class DetectionQuality:
     detections: int = 0
     true_detections: int = 0
     ignored_detections: int = 0
+    eligible_cut: int = 0  # eligible people touching the image border
+    found_cut: int = 0
     missed: list[tuple[int, int]] = field(default_factory=list)  # (frame, person id), bounded
     false: list[tuple[int, tuple[int, int, int, int]]] = field(default_factory=list)  # bounded
 
@@ -55,10 +57,13 @@ class DetectionQuality:
         return (f"frames {self.frames}: recall {self.recall:.3f} ({self.found}/{self.eligible} "
                 f"people >= {self.min_height_px} px and >= {self.min_visible:.0%} visible), "
                 f"precision {self.precision:.3f} ({self.true_detections}/"
-                f"{self.detections - self.ignored_detections} detections)")
+                f"{self.detections - self.ignored_detections} detections); people cut by the "
+                f"image border: {self.found_cut}/{self.eligible_cut} found, whole: "
+                f"{self.found - self.found_cut}/{self.eligible - self.eligible_cut}")
 
-    def add(self, people: Sequence[GroundTruthPerson], detections: Sequence[Detection]) -> None:
-        """Score one frame."""
+    def add(self, people: Sequence[GroundTruthPerson], detections: Sequence[Detection],
+            image_size: tuple[int, int] = (640, 480)) -> None:
+        """Score one frame of ``image_size`` (width, height) [px]."""
         index = self.frames
         self.frames += 1
         self.detections += len(detections)
@@ -70,9 +75,13 @@ class DetectionQuality:
         for i, person in enumerate(people):
             height = person.box[3] - person.box[1]
             if height >= self.min_height_px and person.visible_fraction >= self.min_visible:
+                x1, y1, x2, y2 = person.box
+                cut = x1 <= 0 or y1 <= 0 or x2 >= image_size[0] or y2 >= image_size[1]
                 self.eligible += 1
+                self.eligible_cut += cut
                 if i in matched_people:
                     self.found += 1
+                    self.found_cut += cut
                 elif len(self.missed) < 1000:
                     self.missed.append((index, person.id))
         for j, detection in enumerate(detections):
@@ -129,7 +138,7 @@ def evaluate(frames: Iterable[RenderedFrame], detect: Callable[[np.ndarray], Seq
         image = frame.image
         if through_jpeg:
             image = cv2.imdecode(np.frombuffer(frame.jpeg(), np.uint8), cv2.IMREAD_COLOR)
-        quality.add(frame.people, detect(image))
+        quality.add(frame.people, detect(image), (image.shape[1], image.shape[0]))
     return quality
 
 
