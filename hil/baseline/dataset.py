@@ -12,7 +12,8 @@ them out (``exclude_query_people=True``). Evaluation uses world seeds 0-4 (the s
 defaults and ``--seed 0/1/2``); training uses seeds >= 1000, held-out test seeds >= 2000.
 
 Run: ``python -m hil.baseline.dataset --out .cache/baseline`` writes ``train.npz`` (seeds
-1000-1011), ``test.npz`` (2000-2003) and the evaluation-like ``eval-six-people.npz`` and
+1000-1011), ``test.npz`` (2000-2003), ``test-jitter.npz`` (the same with box sides moved by
+up to 10 %: detector-like boxes) and the evaluation-like ``eval-six-people.npz`` and
 ``eval-fifty-people.npz`` (seeds 0-2, 4 robots, every person including the query people).
 """
 
@@ -96,9 +97,22 @@ def crop_box(image: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray:
     return cv2.resize(patch, (CROP_WIDTH, CROP_HEIGHT), interpolation=cv2.INTER_LINEAR)
 
 
+def jitter_box(box: tuple[int, int, int, int], fraction: float, shape: tuple[int, ...],
+               rng: np.random.Generator) -> tuple[int, int, int, int]:
+    """``box`` with each side moved by up to ``fraction`` of its size, kept inside the image."""
+    x1, y1, x2, y2 = box
+    dx, dy = fraction * (x2 - x1), fraction * (y2 - y1)
+    moves = rng.uniform(-1, 1, 4) * np.array([dx, dy, dx, dy])
+    nx1, ny1 = int(max(0, round(x1 + moves[0]))), int(max(0, round(y1 + moves[1])))
+    nx2 = int(min(shape[1], max(nx1 + 1, round(x2 + moves[2]))))
+    ny2 = int(min(shape[0], max(ny1 + 1, round(y2 + moves[3]))))
+    return nx1, ny1, nx2, ny2
+
+
 def world_crops(scenario: Scenario, seed: int, snapshots: int, period_s: float,
                 min_visible: float = 0.7, min_height: int = 60,
-                exclude_query_people: bool = True) -> Iterator[tuple[np.ndarray, int, int, float]]:
+                exclude_query_people: bool = True, box_jitter: float = 0.0
+                ) -> Iterator[tuple[np.ndarray, int, int, float]]:
     """Crops ``(image, person id, robot, t)`` from one world, every robot every ``period_s``.
 
     Args:
@@ -109,7 +123,11 @@ def world_crops(scenario: Scenario, seed: int, snapshots: int, period_s: float,
         min_visible: smallest visible fraction of the silhouette kept (0-1).
         min_height: smallest visible-box height kept [px].
         exclude_query_people: drop ids 0-2 (always do so for training data).
+        box_jitter: move each box side by up to this fraction of the box's width/height
+            (uniform, seeded by ``seed``), as a detector's boxes are looser or tighter than the
+            ground truth; 0 crops the exact visible box.
     """
+    jitter_rng = np.random.default_rng([seed, 0xB0C5])
     world = World(scenario, seed)
     renderer = Renderer(scenario.camera, world.venue, world.obstacles, world.seed)
     for snapshot in drive(world, world.seed, snapshots, period_s):
@@ -121,11 +139,15 @@ def world_crops(scenario: Scenario, seed: int, snapshots: int, period_s: float,
                     continue
                 if exclude_query_people and person.id in QUERY_PEOPLE:
                     continue
-                yield crop_box(frame.image, person.visible_box), person.id, robot, frame.t
+                box = person.visible_box
+                if box_jitter > 0:
+                    box = jitter_box(box, box_jitter, frame.image.shape, jitter_rng)
+                yield crop_box(frame.image, box), person.id, robot, frame.t
 
 
 def build_crop_set(seeds: Iterable[int], scenario_name: str = "fifty-people", robots: int = 8,
-                   snapshots: int = 15, period_s: float = 2.0, training: bool = True) -> CropSet:
+                   snapshots: int = 15, period_s: float = 2.0, training: bool = True,
+                   box_jitter: float = 0.0) -> CropSet:
     """Render crops from one world per seed (see the module docstring for the recipe).
 
     Args:
@@ -134,6 +156,7 @@ def build_crop_set(seeds: Iterable[int], scenario_name: str = "fifty-people", ro
         robots: robots in each world (more robots: more viewpoints of the same person).
         snapshots: snapshots per world; ``period_s`` [s] apart in simulated time.
         training: refuse evaluation seeds and leave out the query people.
+        box_jitter: see :func:`world_crops`.
 
     Raises:
         InputError: ``training`` and a seed that evaluation uses.
@@ -147,7 +170,7 @@ def build_crop_set(seeds: Iterable[int], scenario_name: str = "fifty-people", ro
     parts = []
     for seed in seeds:
         rows = list(world_crops(scenario, seed, snapshots, period_s,
-                                exclude_query_people=training))
+                                exclude_query_people=training, box_jitter=box_jitter))
         if not rows:
             continue
         images, ids, robot_ids, times = zip(*rows, strict=True)
@@ -167,6 +190,7 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     build_crop_set(TRAIN_SEEDS).save(args.out / "train.npz")
     build_crop_set(TEST_SEEDS).save(args.out / "test.npz")
+    build_crop_set(TEST_SEEDS, box_jitter=0.1).save(args.out / "test-jitter.npz")
     for name in ("six-people", "fifty-people"):
         crops = build_crop_set([0, 1, 2], scenario_name=name, robots=4, snapshots=30,
                                training=False)

@@ -5,7 +5,10 @@ batch-hard triplet loss on the pre-neck features (margin 0.3) plus a label-smoot
 cross-entropy on the post-neck embedding (the "BNNeck" recipe of Luo et al. 2019). Augmentation:
 horizontal flip, translation (pad and crop), per-channel gain (the cameras' white-balance and
 exposure spread) and random erasing (occlusion). Training stops after ``max_minutes`` of wall
-time or ``iterations`` steps, whichever comes first, so it fits a shared machine.
+time or ``iterations`` steps, whichever comes first, so it fits a shared machine; the learning
+rate follows a cosine over whichever budget runs out first. When the iteration budget ends the
+run (the default, ~12 min on a busy 2-core machine), training is deterministic for a given data
+set and seed.
 
 Run: ``python -m hil.baseline.train --data .cache/baseline/train.npz --out .cache/baseline/reid.pt``
 (needs the ``train`` extra: ``pip install -e .[train]``).
@@ -36,8 +39,8 @@ class TrainSettings:
 
     identities_per_batch: int = 16  # P
     crops_per_identity: int = 4  # K
-    iterations: int = 3000
-    max_minutes: float = 13.0
+    iterations: int = 1600
+    max_minutes: float = 20.0  # safety stop; the committed model stopped on iterations
     learning_rate: float = 2e-3
     weight_decay: float = 5e-4
     margin: float = 0.3
@@ -130,6 +133,7 @@ def train(crops: CropSet, settings: TrainSettings) -> ReidNet:
         if step % 50 == 0:
             logger.info("step %d (%.0f s): triplet %.3f id %.3f lr %.2e", step, elapsed,
                         triplet.item(), identity.item(), settings.learning_rate * scale)
+    logger.info("stopped after %d steps (%.0f s)", step, time.monotonic() - started)
     model.eval()
     return model
 
