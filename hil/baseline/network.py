@@ -33,6 +33,9 @@ class ReidNet(nn.Module):
     the class logits (for the identity loss); in eval mode the post-neck embedding.
     """
 
+    mean: torch.Tensor
+    std: torch.Tensor
+
     def __init__(self, classes: int = 0, channels: tuple[int, ...] = STAGE_CHANNELS) -> None:
         super().__init__()
         self.register_buffer("mean", torch.tensor(PIXEL_MEAN).view(1, 3, 1, 1))

@@ -20,6 +20,7 @@ import argparse
 import logging
 import math
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -69,14 +70,15 @@ def augment(batch: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         out[index] = padded[index, dy:dy + height, dx:dx + width]
     gain = rng.uniform(0.8, 1.2, (count, 1, 1, 1)) * rng.uniform(0.92, 1.08, (count, 1, 1, 3))
     out = np.clip(out * gain.astype(np.float32), 0, 255)
-    for index in np.flatnonzero(rng.random(count) < 0.3):
+    for erased in np.flatnonzero(rng.random(count) < 0.3):
         eh, ew = int(rng.integers(16, height // 2)), int(rng.integers(8, width // 2))
         y0, x0 = int(rng.integers(0, height - eh)), int(rng.integers(0, width - ew))
-        out[index, y0:y0 + eh, x0:x0 + ew] = rng.uniform(0, 255, 3)
+        out[erased, y0:y0 + eh, x0:x0 + ew] = rng.uniform(0, 255, 3)
     return out
 
 
-def pk_batches(labels: np.ndarray, settings: TrainSettings, rng: np.random.Generator):  # type: ignore[no-untyped-def]
+def pk_batches(labels: np.ndarray, settings: TrainSettings, rng: np.random.Generator
+               ) -> Iterator[np.ndarray]:
     """Endless index batches of P identities x K crops (with replacement when K > crops)."""
     identities = np.unique(labels)
     members = {int(i): np.flatnonzero(labels == i) for i in identities}
