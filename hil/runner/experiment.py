@@ -99,6 +99,9 @@ def _request_record(grid: ExperimentGrid, scenario: str, method: str, seed: int)
 def load_finished(directory: Path, expected: Mapping[str, Any] | None = None) -> dict | None:
     """The ``metrics.json`` of a finished run, or None if the run is not finished.
 
+    A torn (unparsable) ``metrics.json`` counts as not finished. A run without ``request.json``
+    (e.g. a ``tdsp hil run`` placed in the layout by hand) is taken as it is.
+
     Raises:
         ConfigError: the run was made with other settings than ``expected``.
     """
