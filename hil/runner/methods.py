@@ -50,6 +50,11 @@ def robot_config(method: str, robot: int, seed: int, data_dir: Path, camera_url:
         "camera": {"url": camera_url, "fps": fps},
         "base": {"url": base_url},
         "detector": {"model": detector, "input_size": input_size},
+        # The packaged detector scores rendered figures low (median ~0.36): with BoT-SORT's
+        # track_high 0.6 / new_track 0.7, 200 frames of a 4-person room (seed 0, 320 px, fp32)
+        # tracked recall 0.44, MOTA 0.41, IDF1 0.50; with 0.3 / 0.3 recall 0.81, MOTA 0.69,
+        # IDF1 0.59 (more switches: 4 vs 1; clustering joins the fragments).
+        "tracker": {"track_high": 0.3, "new_track": 0.3},
         "describer": {"name": "attributes", "phrasing": "varied", "seed": seed * 1000 + robot},
         "exchange": {"transport": transport, "share_images": True},
         "query": {"socket": query_socket},

@@ -163,7 +163,8 @@ class App:
             lockstep = self.config.pipeline.scheduling == "lockstep"
             self.exploration = ExplorationLoop(
                 self.link, walk, self.config.exploration.control_period_s,
-                clock=(lambda: self._frame_t) if lockstep else time.monotonic)
+                clock=(lambda: self._frame_t) if lockstep else time.monotonic,
+                resend_s=0.0 if lockstep else 1.0)
             if not lockstep:
                 self.exploration.start()
 

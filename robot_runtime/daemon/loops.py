@@ -61,15 +61,13 @@ def identity_loop(app: App) -> None:
 
 
 def lockstep_round(app: App) -> None:
-    """One frame, handled completely: control, perception, identity, exchange."""
+    """One frame, handled completely: perception, identity, exchange, then control."""
     assert app.perception is not None
     frame = app.camera.read(LOCKSTEP_FRAME_TIMEOUT_S)
     if frame is None:
         return
     app.status.count("frames")
     app._frame_t = frame.t
-    if app.exploration is not None:
-        app.exploration.step(wait_proximity_s=app.config.pipeline.proximity_wait_s)
     app.perception.process(frame)
     while (crop := app.perception.take_crop()) is not None:
         app.identity.observe(crop, app.perception.co_visible(crop))
@@ -78,3 +76,9 @@ def lockstep_round(app: App) -> None:
         start = time.perf_counter()
         app.exchange.tick(frame.t)
         app.status.time("exchange", time.perf_counter() - start)
+    if app.exploration is not None:
+        # Last, right before the next frame is asked for: the world applies this command in
+        # the next round. The base's watchdog runs on the wall clock; on a loaded machine it
+        # may stop the motors while this round's perception runs, and sending (every round,
+        # ``resend_s = 0``) at the end restores the decided command before the world reads it.
+        app.exploration.step(wait_proximity_s=app.config.pipeline.proximity_wait_s)
