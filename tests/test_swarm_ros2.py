@@ -66,10 +66,12 @@ def hostile_messages(env: dict[str, str]) -> None:
         "time.sleep(1.5)\n"
         "e = Envelope(b'x' * 32, 'b', 10**12, 60_000)\n"
         "body = codec.encode_chunk_parts('a', {'b': (0, 99)}, [], [], [], True)\n"
-        "for _ in range(3):\n"
+        "for i in range(10):\n"  # repeated: discovery may match a robot late
         "    t.send('sync', e.seal(codec.SYNC_CHUNK, body))\n"
-        "    t.send('sync', bytes(10_000_000))\n"
-        "    time.sleep(0.5)\n"
+        "    if i % 4 == 0:\n"
+        "        t.send('sync', bytes(10_000_000))\n"
+        "    time.sleep(0.3)\n"
+        "time.sleep(1.0)\n"  # let reliable delivery finish before the node goes
         "t.close()\n"
     )
     subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, check=True, timeout=60)
