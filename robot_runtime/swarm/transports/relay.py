@@ -54,9 +54,9 @@ class RelayTransport:
             for message in self._socket.recv_ready():
                 self._accept(message)
             if not self._inbox and timeout_s > 0:
-                message = self._socket.recv(timeout_s)
-                if message is not None:
-                    self._accept(message)
+                waited = self._socket.recv(timeout_s)
+                if waited is not None:
+                    self._accept(waited)
         except ProtocolError as error:
             logger.warning("radio relay sent junk: %s", error)
         out = list(self._inbox)

@@ -10,6 +10,7 @@ messages wait in a bounded inbox (oldest dropped first, counted); a message over
 from __future__ import annotations
 
 import array
+import functools
 import logging
 import threading
 from collections import deque
@@ -57,7 +58,7 @@ class Ros2Transport:
             topic = f"{namespace}/{channel}"
             self._publishers[channel] = self._node.create_publisher(UInt8MultiArray, topic, qos)
             self._node.create_subscription(
-                UInt8MultiArray, topic, lambda msg, ch=channel: self._on_message(ch, msg), qos
+                UInt8MultiArray, topic, functools.partial(self._on_message, channel), qos
             )
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self._node)
