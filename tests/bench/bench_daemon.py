@@ -2,7 +2,9 @@
 
 The real daemon (``tdsp run``) on a robot-like rig (:mod:`tests.support.daemon_rig`): vtest.avi
 looped at 10 fps, fp32 detector at 320 px, reference firmware on a pty. The run lasts
-``$TDSP_BENCH_DAEMON_MINUTES`` (default 2; the 300 MB goal is about a long run: use 10 or more).
+``$TDSP_BENCH_DAEMON_MINUTES`` (default 2; the 300 MB goal is about a long run: use 10 or more);
+``$TDSP_BENCH_DAEMON_DETECTOR=int8`` runs the deployed detector (needs ``tdsp models prepare``
+for 320 px, found through ``$TDSP_MODELS_DIR``) instead of the packaged fp32 one.
 ``python -m tests.bench.bench_daemon`` prints the rows and writes the RSS samples as CSV when
 ``$TDSP_BENCH_DAEMON_CSV`` names a file. Timings on a shared machine are noisy.
 """
@@ -20,9 +22,10 @@ VIDEO = Path(os.environ.get("TDSP_TESTDATA", REPO / ".cache" / "testdata")) / "v
 SAMPLE_PERIOD_S = 10.0
 
 
-def run_daemon(minutes: float) -> tuple[float, list[tuple[float, int]], dict, int]:
+def run_daemon(minutes: float, detector: str = "fp32"
+               ) -> tuple[float, list[tuple[float, int]], dict, int]:
     """(start-to-READY [s], [(t [s], RSS [bytes])], final daemon stats, exit status)."""
-    with DaemonRig(VIDEO) as rig:
+    with DaemonRig(VIDEO, {"detector": {"model": detector}}) as rig:
         rig.start()
         ready_s = rig.wait_for("READY=1", 180.0)
         samples: list[tuple[float, int]] = []
@@ -41,7 +44,8 @@ def run_daemon(minutes: float) -> tuple[float, list[tuple[float, int]], dict, in
 
 def run() -> list[Row]:
     minutes = float(os.environ.get("TDSP_BENCH_DAEMON_MINUTES", "2"))
-    ready_s, samples, stats, status = run_daemon(minutes)
+    detector = os.environ.get("TDSP_BENCH_DAEMON_DETECTOR", "fp32")
+    ready_s, samples, stats, status = run_daemon(minutes, detector)
     csv = os.environ.get("TDSP_BENCH_DAEMON_CSV")
     if csv:
         Path(csv).write_text("t_s,rss_mib\n" + "".join(
@@ -49,8 +53,10 @@ def run() -> list[Row]:
     peak = max(rss for _, rss in samples)
     rows: list[Row] = [
         ("daemon start to READY", round(ready_s, 2), "s", "< 30 (models warmed up)"),
-        (f"daemon RSS after {minutes:g} min", round(samples[-1][1] / 2**20, 1), "MiB", "<= 300"),
-        (f"daemon peak RSS over {minutes:g} min", round(peak / 2**20, 1), "MiB", "<= 300"),
+        (f"daemon RSS after {minutes:g} min ({detector} detector)",
+         round(samples[-1][1] / 2**20, 1), "MiB", "<= 300"),
+        (f"daemon peak RSS over {minutes:g} min ({detector} detector)",
+         round(peak / 2**20, 1), "MiB", "<= 300"),
         ("daemon frames processed", float(stats["counters"].get("frames_processed", 0)),
          "frames", f"{minutes * 600:.0f} offered at 10 fps"),
         ("daemon descriptions", float(stats["counters"].get("descriptions", 0)), "crops", "> 0"),

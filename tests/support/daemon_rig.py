@@ -48,15 +48,22 @@ def toml_value(value: Any) -> str:
         return "true" if value else "false"
     if isinstance(value, int | float):
         return repr(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
     return '"' + str(value).replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def to_toml(sections: dict[str, dict[str, Any]]) -> str:
+def to_toml(sections: dict[str, dict[str, Any]], prefix: str = "") -> str:
+    """TOML text of ``{section: {key: value}}``; a dict value is a sub-table ``[a.b]``."""
     lines: list[str] = []
     for name, table in sections.items():
-        lines.append(f"[{name}]")
-        lines.extend(f"{key} = {toml_value(value)}" for key, value in table.items())
+        lines.append(f"[{prefix}{name}]")
+        lines.extend(f"{key} = {toml_value(value)}" for key, value in table.items()
+                     if not isinstance(value, dict))
         lines.append("")
+        subtables = {k: v for k, v in table.items() if isinstance(v, dict)}
+        if subtables:
+            lines.append(to_toml(subtables, f"{prefix}{name}."))
     return "\n".join(lines)
 
 
@@ -67,10 +74,12 @@ class DaemonRig:
         video: Path of the video the camera plays (looped).
         overrides: Config sections merged over the rig's defaults.
         proximity: The firmware's proximity callback (default: all clear).
+        base_config: Sections the rig's defaults are merged over (e.g. the deploy example).
     """
 
     def __init__(self, video: Path, overrides: dict[str, dict[str, Any]] | None = None,
-                 proximity: Callable[[], Proximity] | None = clear_proximity) -> None:
+                 proximity: Callable[[], Proximity] | None = clear_proximity,
+                 base_config: dict[str, dict[str, Any]] | None = None) -> None:
         self.dir = Path(tempfile.mkdtemp(prefix="tdsp-d-", dir="/tmp"))
         self.data_dir = self.dir / "data"
         self.base_path = self.dir / "base"
@@ -87,7 +96,9 @@ class DaemonRig:
         self._closing = threading.Event()
         self._collector = threading.Thread(target=self._collect_notifications, daemon=True)
         self._collector.start()
-        sections: dict[str, dict[str, Any]] = {
+        sections: dict[str, dict[str, Any]] = {name: dict(table)
+                                               for name, table in (base_config or {}).items()}
+        rig_sections: dict[str, dict[str, Any]] = {
             "robot": {"id": "r1", "data_dir": self.data_dir},
             "camera": {"url": f"file://{video}?loop=1", "fps": 10.0},
             "base": {"url": f"pty://{self.base_path}"},
@@ -96,7 +107,7 @@ class DaemonRig:
             "query": {"socket": self.socket_path},
             "exchange": {"enabled": False},
         }
-        for name, values in (overrides or {}).items():
+        for name, values in [*rig_sections.items(), *(overrides or {}).items()]:
             sections.setdefault(name, {}).update(values)
         self.config_path.write_text(to_toml(sections))
         self.process: subprocess.Popen[bytes] | None = None
@@ -108,8 +119,10 @@ class DaemonRig:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def start(self, watchdog_usec: int | None = 2_000_000) -> DaemonRig:
-        env = {**os.environ, "NOTIFY_SOCKET": str(self.notify_path), "OMP_NUM_THREADS": "1"}
+    def start(self, watchdog_usec: int | None = 2_000_000,
+              env: dict[str, str] | None = None) -> DaemonRig:
+        env = {**os.environ, "NOTIFY_SOCKET": str(self.notify_path), "OMP_NUM_THREADS": "1",
+               **(env or {})}
         if watchdog_usec:
             env["WATCHDOG_USEC"] = str(watchdog_usec)
         self.started_t = time.monotonic()
