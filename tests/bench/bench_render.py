@@ -42,7 +42,9 @@ def _measure(scenario_name: str) -> tuple[float, float, float, float]:
 def run() -> list[tuple[str, float, str, str]]:
     cv2.setNumThreads(1)
     rows = []
-    for name, goal in (("six-people", ">= 100"), ("fifty-people-obstacles", ">= 60")):
+    goals = (("six-people", ">= 100"), ("fifty-people", ">= 60"),
+             ("fifty-people-obstacles", ">= 60"))
+    for name, goal in goals:
         fps, cpu_fps, jpeg_ms, people = _measure(name)
         rows.append((f"render {name} (1 core, CPU time)", cpu_fps, "frames/s", goal))
         rows.append((f"render {name} (1 core, wall clock)", fps, "frames/s", goal))
