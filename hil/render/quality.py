@@ -10,7 +10,8 @@ eligible people (tall and visible enough). Precision counts every detection: one
 person (eligible or not; a detection of a half-hidden person is still a person) is true; an
 unpaired detection is false unless it lies mostly (>= 50 % of its area) inside some person's
 full box (a second box on a partly hidden person, not a hallucination), which is neither counted
-true nor false.
+true nor false. ``recall_any_box`` is the recall when a detection may also match the person's
+full (amodal) box: detectors often box the whole of a partly hidden person.
 """
 
 from __future__ import annotations
@@ -41,12 +42,17 @@ class DetectionQuality:
     ignored_detections: int = 0
     eligible_cut: int = 0  # eligible people touching the image border
     found_cut: int = 0
+    found_any_box: int = 0  # eligible people matched on their visible or their full box
     missed: list[tuple[int, int]] = field(default_factory=list)  # (frame, person id), bounded
     false: list[tuple[int, tuple[int, int, int, int]]] = field(default_factory=list)  # bounded
 
     @property
     def recall(self) -> float:
         return self.found / self.eligible if self.eligible else float("nan")
+
+    @property
+    def recall_any_box(self) -> float:
+        return self.found_any_box / self.eligible if self.eligible else float("nan")
 
     @property
     def precision(self) -> float:
@@ -59,7 +65,8 @@ class DetectionQuality:
                 f"precision {self.precision:.3f} ({self.true_detections}/"
                 f"{self.detections - self.ignored_detections} detections); people cut by the "
                 f"image border: {self.found_cut}/{self.eligible_cut} found, whole: "
-                f"{self.found - self.found_cut}/{self.eligible - self.eligible_cut}")
+                f"{self.found - self.found_cut}/{self.eligible - self.eligible_cut}; "
+                f"recall matching visible or full box {self.recall_any_box:.3f}")
 
     def add(self, people: Sequence[GroundTruthPerson], detections: Sequence[Detection],
             image_size: tuple[int, int] = (640, 480)) -> None:
@@ -70,6 +77,9 @@ class DetectionQuality:
         pairs = _greedy_pairs([p.visible_box for p in people], [d.box for d in detections],
                               self.iou_threshold)
         matched_people = {i for i, _ in pairs}
+        either = _greedy_pairs([p.visible_box for p in people], [d.box for d in detections],
+                               self.iou_threshold, [p.box for p in people])
+        matched_either = {i for i, _ in either}
         matched_detections = {j for _, j in pairs}
         self.true_detections += len(pairs)
         for i, person in enumerate(people):
@@ -79,6 +89,7 @@ class DetectionQuality:
                 cut = x1 <= 0 or y1 <= 0 or x2 >= image_size[0] or y2 >= image_size[1]
                 self.eligible += 1
                 self.eligible_cut += cut
+                self.found_any_box += i in matched_either
                 if i in matched_people:
                     self.found += 1
                     self.found_cut += cut
@@ -110,9 +121,18 @@ def _inside_fraction(box: Sequence[float], container: Sequence[float]) -> float:
 
 
 def _greedy_pairs(truth: Sequence[Sequence[float]], found: Sequence[Sequence[float]],
-                  threshold: float) -> list[tuple[int, int]]:
+                  threshold: float, alternative: Sequence[Sequence[float]] | None = None
+                  ) -> list[tuple[int, int]]:
+    """Pairs ``(truth index, found index)`` by descending IoU >= ``threshold``, one-to-one.
+
+    With ``alternative`` (one box per truth), a pair scores the better of its two IoUs.
+    """
+    def score(i: int, box: Sequence[float]) -> float:
+        iou = _iou(truth[i], box)
+        return iou if alternative is None else max(iou, _iou(alternative[i], box))
+
     candidates = sorted(
-        ((_iou(t, f), i, j) for i, t in enumerate(truth) for j, f in enumerate(found)),
+        ((score(i, f), i, j) for i in range(len(truth)) for j, f in enumerate(found)),
         reverse=True,
     )
     used_t: set[int] = set()
