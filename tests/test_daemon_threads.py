@@ -74,6 +74,7 @@ def test_tdsp_status_and_query_commands(rig: DaemonRig) -> None:
                             capture_output=True, text=True, timeout=60)
     assert status.returncode == 0, status.stderr
     assert "frames_processed" in status.stdout and "detect" in status.stdout
+    assert "started" in status.stdout and "clusters (in memory)" in status.stdout
     query = subprocess.run([str(TDSP), "query", "a person walking", "--socket",
                             str(rig.socket_path), "--json"],
                            capture_output=True, text=True, timeout=60)

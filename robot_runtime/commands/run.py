@@ -31,7 +31,8 @@ def show_status(args: argparse.Namespace) -> int:
     from robot_runtime.daemon.components import query_socket_path
     from robot_runtime.query.client import QueryClient
 
-    path = args.socket or query_socket_path(load_config(args.config) if args.config else DaemonConfig())
+    config = load_config(args.config) if args.config else DaemonConfig()
+    path = args.socket or query_socket_path(config)
     with QueryClient(path) as client:
         stats = client.call("stats")
     if args.json:
@@ -46,14 +47,19 @@ def format_status(stats: dict) -> str:
     counters = daemon.get("counters", {})
     lines = [f"robot {daemon.get('robot', '?')}: rss {daemon.get('rss_bytes', 0) / 2**20:.0f} MiB"]
     for key in ("frames", "frames_processed", "detections", "descriptions", "describer_fallbacks",
-                "remote_observations", "remote_merges"):
+                "crops_rejected", "remote_observations", "remote_merges"):
         lines.append(f"  {key:22s} {counters.get(key, 0)}")
     camera = daemon.get("camera", {})
     if camera:
         lines.append("  camera                 " + ", ".join(f"{k}={v}" for k, v in camera.items()))
     perception = daemon.get("perception", {})
     if perception:
-        lines.append(f"  tracks_live            {perception.get('tracks_live', 0)}")
+        started = perception.get("tracker", {}).get("started", 0)
+        lines.append(f"  tracks                 {perception.get('tracks_live', 0)} live, "
+                     f"{started} started")
+    clustering = daemon.get("clustering", {})
+    if clustering:
+        lines.append(f"  clusters (in memory)   {clustering.get('clusters', 0)}")
     store = {k: v for k, v in stats.items() if k != "daemon"}
     lines.append("  store                  " + ", ".join(f"{k}={v}" for k, v in store.items()))
     base = daemon.get("base", {})

@@ -137,7 +137,8 @@ class App:
         from storage.store import Store
 
         self.data_dir.mkdir(parents=True, exist_ok=True)
-        self.store = Store.open(self.data_dir / self.config.store.path, self.config.store, self.robot_id)
+        self.store = Store.open(self.data_dir / self.config.store.path, self.config.store,
+                                self.robot_id)
 
     def _close_store(self) -> None:
         if self.identity is not None:

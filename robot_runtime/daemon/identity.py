@@ -26,7 +26,8 @@ from storage.store import Store
 logger = logging.getLogger(__name__)
 
 
-def encode_thumbnail(image: np.ndarray, height_px: int, quality: int, max_bytes: int) -> bytes | None:
+def encode_thumbnail(image: np.ndarray, height_px: int, quality: int,
+                     max_bytes: int) -> bytes | None:
     """A JPEG of the crop scaled to ``height_px``, lowering quality until it fits ``max_bytes``."""
     if max_bytes <= 0 or image.size == 0:
         return None
