@@ -147,7 +147,7 @@ def world_crops(scenario: Scenario, seed: int, snapshots: int, period_s: float,
 
 def build_crop_set(seeds: Iterable[int], scenario_name: str = "fifty-people", robots: int = 8,
                    snapshots: int = 15, period_s: float = 2.0, training: bool = True,
-                   box_jitter: float = 0.0) -> CropSet:
+                   box_jitter: float = 0.0, min_visible: float = 0.7) -> CropSet:
     """Render crops from one world per seed (see the module docstring for the recipe).
 
     Args:
@@ -156,7 +156,7 @@ def build_crop_set(seeds: Iterable[int], scenario_name: str = "fifty-people", ro
         robots: robots in each world (more robots: more viewpoints of the same person).
         snapshots: snapshots per world; ``period_s`` [s] apart in simulated time.
         training: refuse evaluation seeds and leave out the query people.
-        box_jitter: see :func:`world_crops`.
+        box_jitter, min_visible: see :func:`world_crops`.
 
     Raises:
         InputError: ``training`` and a seed that evaluation uses.
@@ -170,7 +170,8 @@ def build_crop_set(seeds: Iterable[int], scenario_name: str = "fifty-people", ro
     parts = []
     for seed in seeds:
         rows = list(world_crops(scenario, seed, snapshots, period_s,
-                                exclude_query_people=training, box_jitter=box_jitter))
+                                min_visible=min_visible, exclude_query_people=training,
+                                box_jitter=box_jitter))
         if not rows:
             continue
         images, ids, robot_ids, times = zip(*rows, strict=True)
