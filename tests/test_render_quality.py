@@ -50,3 +50,14 @@ def test_detector_finds_rendered_people() -> None:
     assert quality.eligible >= 12
     assert quality.recall >= 0.7, quality.summary()
     assert quality.precision >= 0.8, quality.summary()
+
+
+def test_amodal_detection_counts_only_in_recall_any_box() -> None:
+    quality = DetectionQuality()
+    # Legs hidden (visible box 90 of 200 rows, but the torso carries most of the pixels);
+    # the detector boxes the whole person: IoU 0.45 with the visible box, 1.0 with the full one.
+    hidden_legs = GroundTruthPerson(1, (0, 0, 50, 200), (0, 0, 50, 90), 0.75, 4.0)
+    quality.add([hidden_legs], [Detection((0.0, 0.0, 50.0, 200.0), 0.8)])
+    assert quality.found == 0 and quality.found_any_box == 1
+    assert quality.ignored_detections == 1  # inside the person's box: not a false positive
+    assert math.isnan(quality.precision)
