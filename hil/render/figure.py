@@ -328,10 +328,14 @@ class _Brush:
         face_x = 0.028 * forward_x
         face_w = half_w * (0.62 + 0.25 * max(0.0, facing))
         self._ellipse(face_x, zc - 0.018, face_w, half_h * 0.8, self.skin)
-        if facing > 0.5 and self.scale > 180:
+        if facing > 0.5 and self.scale > 90:
             eye = _bgr((45, 35, 30), 1.0)
+            brow = tuple(c * 0.8 for c in self.hair[:3]) + (255.0,)
             for dx in (-0.028, 0.028):
                 self._ellipse(face_x + dx, zc - 0.005, 0.009, 0.006, eye)
+                self._ellipse(face_x + dx, zc + 0.012, 0.014, 0.004, brow)
+            nose = tuple(c * 0.85 for c in self.skin[:3]) + (255.0,)
+            self._ellipse(face_x, zc - 0.028, 0.008, 0.012, nose)
             self._ellipse(face_x, zc - 0.05, 0.02, 0.006, _bgr((150, 80, 80), self.light))
 
     def _long_hair(self) -> None:
@@ -342,9 +346,17 @@ class _Brush:
 
     def _backpack(self) -> None:
         pose, h, lift = self.pose, self.pose.h, self.pose.lift
-        centre = pose.screen_x((0.0, -0.2, 0.0))
-        self._slices([(0.8 * h + lift, 0.15, 0.09), (0.52 * h + lift, 0.155, 0.1)],
-                     centre=centre, colour=self.extra)
+        centre = pose.screen_x((0.0, -0.19, 0.0))
+        self._slices([(0.79 * h + lift, 0.11, 0.08), (0.77 * h + lift, 0.13, 0.09),
+                      (0.57 * h + lift, 0.135, 0.1)], centre=centre, colour=self.extra)
+        if pose.cam[1] < -0.3:  # seen from behind: straps over the shoulders, a front pocket
+            for side in (-1, 1):
+                top = (side * pose.shoulder_half * 0.55, -0.05, 0.815 * h + lift)
+                end = (side * pose.shoulder_half * 0.6, -0.15, 0.76 * h + lift)
+                self._limb(top, end, 0.04, self.extra)
+            pocket = tuple(c * 0.75 for c in self.extra[:3]) + (255.0,)
+            self._slices([(0.66 * h + lift, 0.09, 0.07), (0.59 * h + lift, 0.095, 0.07)],
+                         centre=centre, colour=pocket)
         if pose.cam[1] > 0.2:
             for side in (-1, 1):
                 top = (side * pose.shoulder_half * 0.6, 0.1, 0.81 * h + lift)
