@@ -1,12 +1,17 @@
 """Keeping the daemon's resident memory low: glibc arena cap and trimming after model loading.
 
-Measured (``tdsp run`` on vtest.avi, fp32 detector at 320 px, MiniLM int8): loading the models
-leaves about 110 MiB of freed-but-kept heap behind (the detector's re-shaped ONNX protobuf and
-its serialized copy, onnxruntime's constant-folding temporaries of the weight-only int8 MiniLM).
-glibc keeps that memory mapped until ``malloc_trim`` returns it; and every thread that allocates
-may get its own malloc arena (up to 8 per core), each holding its own free memory. So the daemon
-caps the arenas before it starts threads and trims once the models are loaded and warmed up,
-and again now and then (``TRIM_PERIOD_S``). Elsewhere than glibc both calls do nothing.
+Loading the models leaves freed-but-kept heap behind (the detector's re-shaped ONNX protobuf and
+its serialized copy, onnxruntime's constant-folding temporaries of the weight-only int8 MiniLM):
+measured in one process with the fp32 detector at 320 px and MiniLM int8, 402 MiB after loading,
+339 MiB after ``malloc_trim``. glibc keeps such memory mapped until ``malloc_trim`` returns it,
+and every thread that allocates may get its own malloc arena (up to 8 per core), each holding
+free memory of its own. So the daemon caps the arenas before it starts threads, trims once the
+models are loaded and warmed up, and again every ``TRIM_PERIOD_S``. Elsewhere than glibc both
+calls do nothing.
+
+What stays resident is the models themselves (onnxruntime folds the fp16 detector's and the
+int8 MiniLM's weights to float32 at load), the shared libraries (about 80 MiB, file-backed) and
+the interpreter with its imports.
 """
 
 from __future__ import annotations
