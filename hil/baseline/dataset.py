@@ -12,9 +12,11 @@ them out (``exclude_query_people=True``). Evaluation uses world seeds 0-4 (the s
 defaults and ``--seed 0/1/2``); training uses seeds >= 1000, held-out test seeds >= 2000.
 
 Run: ``python -m hil.baseline.dataset --out .cache/baseline`` writes ``train.npz`` (seeds
-1000-1011), ``test.npz`` (2000-2003), ``test-jitter.npz`` (the same with box sides moved by
-up to 10 %: detector-like boxes) and the evaluation-like ``eval-six-people.npz`` and
-``eval-fifty-people.npz`` (seeds 0-2, 4 robots, every person including the query people).
+1000-1011, twice: exact visible boxes, then detector-like boxes with sides moved by up to 15 %
+and people down to 50 % visible), ``test.npz`` (2000-2003), ``test-jitter.npz`` (the same
+with box sides moved by up to 10 %: detector-like boxes) and the evaluation-like
+``eval-six-people.npz`` and ``eval-fifty-people.npz`` (seeds 0-2, 4 robots, every person
+including the query people).
 """
 
 from __future__ import annotations
@@ -189,7 +191,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     args.out.mkdir(parents=True, exist_ok=True)
-    build_crop_set(TRAIN_SEEDS).save(args.out / "train.npz")
+    exact = build_crop_set(TRAIN_SEEDS)
+    loose = build_crop_set(TRAIN_SEEDS, box_jitter=0.15, min_visible=0.5)
+    CropSet.concatenate([exact, loose]).save(args.out / "train.npz")
     build_crop_set(TEST_SEEDS).save(args.out / "test.npz")
     build_crop_set(TEST_SEEDS, box_jitter=0.1).save(args.out / "test-jitter.npz")
     for name in ("six-people", "fifty-people"):
