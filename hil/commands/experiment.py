@@ -64,12 +64,13 @@ def _cell_figure(cell: dict[str, Any], key: str) -> dict[str, Any] | None:
     return cell["swarm"].get(key)
 
 
-def _mean_std(stat: dict[str, Any] | None, scale: float = 1.0) -> str:
+def _mean_std(stat: dict[str, Any] | None, scale: float = 1.0, digits: str = ".3g") -> str:
     if not stat or stat.get("mean") is None:
         return "-"
+    mean = format(stat["mean"] / scale, digits)
     if stat.get("std") is None:
-        return f"{stat['mean'] / scale:.3g}"
-    return f"{stat['mean'] / scale:.3g}±{stat['std'] / scale:.2g}"
+        return mean
+    return f"{mean}±{format(stat['std'] / scale, '.2g' if digits == '.3g' else digits)}"
 
 
 def summary_table(summary: dict[str, Any]) -> str:
@@ -82,7 +83,7 @@ def summary_table(summary: dict[str, Any]) -> str:
             rows.append([scenario, method, str(len(cell["seeds"])),
                          *(_mean_std(_cell_figure(cell, key)) for _, key in TABLE_FIGURES),
                          _mean_std(cell["realtime_factor"]),
-                         _mean_std(cell["peak_rss_total_bytes"], 2**20)])
+                         _mean_std(cell["peak_rss_total_bytes"], 2**20, ".0f")])
     widths = [max(len(x) for x in col) for col in zip(header, *rows, strict=True)]
     return "\n".join("  ".join(c.rjust(w) for c, w in zip(row, widths, strict=True))
                      for row in [header, *rows])
