@@ -26,7 +26,9 @@ MARGIN_M = 0.06  # canvas margin above the head and below the feet [m]
 LEG_SWING_RAD = 0.36  # peak thigh swing at full walking speed
 AA = cv2.LINE_AA
 #: Where each top ends [share of the height]: shirts are tucked in, jackets reach over the hips.
-TOP_BOTTOM = {"shirt": 0.515, "sweater": 0.5, "t-shirt": 0.5, "hoodie": 0.49, "jacket": 0.45}
+#: Belt leathers (sRGB): each shirt gets the one standing out most from both garments.
+BELTS = ((40, 28, 20), (150, 100, 55), (20, 20, 22))
+TOP_BOTTOM = {"shirt": 0.515, "sweater": 0.5, "t-shirt": 0.5, "hoodie": 0.5, "jacket": 0.42}
 
 
 @dataclass(frozen=True, slots=True)
@@ -49,6 +51,10 @@ def _shading_template(rng: np.random.Generator) -> np.ndarray:
     template[:, :, :3] = np.clip(shade * 230, 0, 255).astype(np.uint8)[:, :, None]
     template[:, :, 3] = 255
     return template
+
+
+def _rgb_distance(a: tuple[int, int, int], b: tuple[int, int, int]) -> float:
+    return math.dist(a, b)
 
 
 def _bgr(rgb: tuple[int, int, int], gain: float) -> tuple[float, float, float, float]:
@@ -278,10 +284,10 @@ class _Brush:
         It starts below the seat (the pelvis keeps the jeans' own colour, which names them).
         """
         start = tuple(hip[i] + 0.55 * (knee[i] - hip[i]) for i in range(3))
-        end = tuple(knee[i] + 0.35 * (ankle[i] - knee[i]) for i in range(3))
+        end = tuple(knee[i] + 0.45 * (ankle[i] - knee[i]) for i in range(3))
         faded = tuple(min(255.0, 0.55 * c * 1.5 + 0.45 * 150.0 * self.light) for c in
                       self.lower[:3]) + (255.0,)
-        thick = max(1, int(round(0.055 * self.scale)))
+        thick = max(1, int(round(0.065 * self.scale)))
         cv2.line(self.canvas, self._pt(start), self._pt(end), faded, thick, AA, SHIFT)  # type: ignore[arg-type]
 
     def _arm(self, shoulder: tuple[float, float, float], elbow: tuple[float, float, float],
@@ -313,14 +319,14 @@ class _Brush:
         self._slices(levels, colour=self.upper)
         if self.stripe is not None:
             self._stripes(levels)
-        details = {"shirt": self._shirt, "sweater": self._sweater, "hoodie": self._hoodie_front,
-                   "jacket": self._jacket}.get(self.upper_type or "")
-        if details is not None:
-            details(bottom + lift)
         if self.dress or self.lower_type == "skirt":
             colour = self.upper if self.dress else self.lower
             self._slices([(0.53 * h + lift, hw + 0.06, 0.11), (0.3 * h + lift, hw + 0.13, 0.16)],
                          colour=colour)
+        details = {"shirt": self._shirt, "sweater": self._sweater, "hoodie": self._hoodie_front,
+                   "jacket": self._jacket}.get(self.upper_type or "")
+        if details is not None:  # after a skirt: a shirt's belt sits on the skirt's waistband
+            details(bottom + lift)
 
     def _shade(self, factor: float) -> tuple[float, ...]:
         return tuple(min(255.0, c * factor) for c in self.upper[:3]) + (255.0,)
@@ -328,8 +334,8 @@ class _Brush:
     def _shirt(self, bottom: float) -> None:
         """Tucked in under a belt; a collar, and a button placket seen from the front."""
         pose, h, lift, hw = self.pose, self.pose.h, self.pose.lift, self.pose.hip_half
-        lower_light = sum(self.a.lower_rgb) / 3.0
-        belt = (150, 100, 55) if lower_light < 90 else (40, 28, 20)
+        belt = max(BELTS, key=lambda rgb: min(_rgb_distance(rgb, self.a.upper_rgb),
+                                              _rgb_distance(rgb, self.a.lower_rgb)))
         self._slices([(bottom + 0.012 * h, hw + 0.066, 0.112), (bottom - 0.024 * h, hw + 0.062,
                       0.108)], colour=_bgr(belt, self.light))
         collar = self._shade(1.15)
@@ -340,8 +346,8 @@ class _Brush:
             self._limb((0.0, 0.1, 0.79 * h + lift), (0.0, 0.1, bottom + 0.01 * h), 0.014,
                        self._shade(0.7))
         else:
-            self._slices([(0.835 * h + lift, pose.shoulder_half * 0.5, 0.07),
-                          (0.815 * h + lift, pose.shoulder_half * 0.55, 0.075)], colour=collar)
+            self._slices([(0.83 * h + lift, pose.shoulder_half * 0.3, 0.05),
+                          (0.815 * h + lift, pose.shoulder_half * 0.35, 0.055)], colour=collar)
 
     def _sweater(self, bottom: float) -> None:
         """A ribbed hem band in a darker shade of the knit."""
@@ -380,8 +386,8 @@ class _Brush:
         """A hood lying down behind the neck and over the upper back."""
         pose, h, lift = self.pose, self.pose.h, self.pose.lift
         centre = pose.screen_x((0.0, -0.07, 0.0))
-        self._slices([(0.905 * h + lift, 0.075, 0.07), (0.87 * h + lift, 0.125, 0.1),
-                      (0.8 * h + lift, 0.14, 0.11)], centre=centre, colour=self._shade(0.92))
+        self._slices([(0.915 * h + lift, 0.085, 0.075), (0.875 * h + lift, 0.145, 0.11),
+                      (0.8 * h + lift, 0.16, 0.12)], centre=centre, colour=self._shade(0.92))
 
     def _stripes(self, levels: list[tuple[float, float, float]]) -> None:
         h = self.pose.h

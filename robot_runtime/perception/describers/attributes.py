@@ -50,9 +50,14 @@ SHORT_SLEEVE_RATIO: Final[float] = 0.78
 STRIPED_FOREARM_SKIN: Final[float] = 0.3  # forearm skin share: short sleeves on a striped top
 SHIN_BARE: Final[float] = 0.7  # shin share unlike the lower garment above which legs are bare
 SHORTS_THIGH_BARE: Final[float] = 0.8  # bare thighs too: shorts (a skirt covers them)
-LONG_TOP_BOTTOM: Final[float] = 0.5  # a top ending below this height share is a jacket
+LONG_TOP_BOTTOM: Final[float] = 0.52  # a top ending below this height share is a jacket
+HOOD_SHARE: Final[float] = 0.3  # neck band share in the top's colour above which: a hood
+BELT_DELTA_E: Final[float] = 20.0  # a thin waist band this unlike both garments: a belt
+FRONT_OPENING: Final[float] = 0.45  # chest-centre share unlike the top: an open jacket
 LIT_SHARE: Final[float] = 1.0  # share of a region's brightest pixels that name its colour
-DENIM: Final[frozenset[str]] = frozenset({"blue", "navy"})  # covered legs this colour: jeans
+#: Colours jeans come in (a beige or brown faded pair is rare: those are trousers).
+DENIM: Final[frozenset[str]] = frozenset({"blue", "navy", "black", "gray"})
+DENIM_FADE: Final[float] = 0.2  # knee share lighter than the garment above which: jeans
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,6 +83,10 @@ class BodyFeatures:
     shin_bare: float  # share of the shins unlike the lower garment
     thigh_bare: float  # share of the thighs unlike the lower garment
     garment_bottom: float | None  # where the upper garment ends [height share]
+    hood: float = 0.0  # share of the neck band in the top's colour
+    belt: float = 0.0  # largest share of a two-row band at the waist unlike both garments
+    front_opening: float = 0.0  # share of the chest centre unlike the top
+    denim_fade: float = 0.0  # share of the knees lighter than the lower garment
 
 
 def _name(lab: np.ndarray, min_pixels: int = 12) -> tuple[str | None, float, np.ndarray | None]:
@@ -129,8 +138,18 @@ def measure(body: regions.BodyCrop) -> BodyFeatures:
         upper_arms = regions.colour_width(body, regions.UPPER_ARMS_ROWS, index)
         forearms = regions.colour_width(body, regions.FOREARMS_ROWS, index)
         sleeve_ratio = forearms / max(upper_arms, 1e-3)
+    hood = belt = opening = fade = 0.0
+    if torso.shape[0] >= 12:
+        # The whole torso band's colour: the chest centre may be a jacket's inner layer.
+        top_lab = np.median(torso, axis=0)
+        hood = body.share_near(regions.NECK, top_lab)
+        opening = regions.unlike_share(body, regions.FRONT_OPENING, [top_lab])
         if lower_lab is not None:
-            bottom = regions.garment_bottom(body, upper_lab, lower_lab)
+            belt = regions.thin_band(body, regions.BELT, top_lab, lower_lab)
+            if upper_color is not None:
+                bottom = regions.garment_bottom(body, top_lab, lower_lab)
+    if lower_lab is not None:
+        fade = regions.lighter_share(body, regions.KNEES, lower_lab)
     shin_bare = thigh_bare = 0.0
     if lower_lab is not None:
         shin_bare = 1.0 - body.share_near(regions.SHINS, lower_lab, 20.0)
@@ -143,7 +162,8 @@ def measure(body: regions.BodyCrop) -> BodyFeatures:
         upper_arm_skin=body.skin_share(regions.UPPER_ARMS),
         shin_skin=body.skin_share(regions.SHINS),
         skirt_fill=skirt_fill, striped=is_striped, sleeve_ratio=sleeve_ratio,
-        shin_bare=shin_bare, thigh_bare=thigh_bare, garment_bottom=bottom,
+        shin_bare=shin_bare, thigh_bare=thigh_bare, garment_bottom=bottom, hood=hood,
+        belt=belt, front_opening=opening, denim_fade=fade,
     )
 
 
@@ -157,11 +177,16 @@ def _upper_type(f: BodyFeatures, sleeves: str, lower_type: str | None,
     """
     if lower_type == "skirt" and f.upper_color == f.lower_color:
         return "dress"
+    if f.hood > HOOD_SHARE:
+        return "hoodie"
+    if f.belt > BELT_DELTA_E:
+        return "shirt"
     if sleeves == "short":
         return "t-shirt"
-    if f.garment_bottom is None or f.garment_bottom >= LONG_TOP_BOTTOM:
+    long_top = f.garment_bottom is not None and f.garment_bottom >= LONG_TOP_BOTTOM
+    if long_top or f.front_opening > FRONT_OPENING:
         return "jacket"
-    return "sweater" if presentation == "woman" else "shirt"
+    return "sweater"
 
 
 def decide(features: BodyFeatures, skin_tone: str | None) -> PersonAttributes:
@@ -182,7 +207,8 @@ def decide(features: BodyFeatures, skin_tone: str | None) -> PersonAttributes:
         if f.shin_bare > SHIN_BARE:
             lower_type = "shorts" if f.thigh_bare > SHORTS_THIGH_BARE else "skirt"
         else:
-            lower_type = "jeans" if f.lower_color in DENIM else "trousers"
+            denim = f.lower_color in DENIM and f.denim_fade > DENIM_FADE
+            lower_type = "jeans" if denim else "trousers"
     presentation = None
     if hair_length == "long" or lower_type == "skirt":
         presentation = "woman"

@@ -11,11 +11,15 @@ rows    region       used for
 ======  ===========  =================================================
 0-4 %   crown        hair colour (front views show only a cap of hair)
 0-14 %  head         face visible? (skin share), skin tone
+10-17 % neck         a hood (the top's colour around the neck and the back of the head)
 13-17 % beside neck  long hair (front), 18-26 % centre: long hair (back)
-19-47 % torso, arms  upper colour, stripes, jacket opening
+19-47 % torso, arms  upper colour, stripes
+22-40 % centre       an open front (a jacket over a contrasting layer)
+40-60 % centre       a belt (unlike both garments): a tucked-in shirt
 36-50 % forearms     exposed skin = short sleeves
 52-62 % pelvis       lower colour
 62-69 % thighs       skirt hem (garment) vs shorts (skin)
+63-76 % knees        faded denim (lighter than the garment at the pelvis): jeans
 75-90 % shins        exposed skin = shorts or skirt
 95-100% feet         shoes colour
 ======  ===========  =================================================
@@ -39,6 +43,7 @@ SKIN_DELTA_E: Final[float] = 5.0  # skin-coloured pixels this far from the borde
 MAX_MARGIN: Final[float] = 0.08  # largest box margin above the head / below the feet [share]
 MIN_FOREGROUND: Final[float] = 0.12  # below this share the border model failed: use all pixels
 SAME_DELTA_E: Final[float] = 16.0  # two colours this close are "the same garment"
+LOWER_ROW_SHARE: Final[float] = 0.75  # a row this much like the lower garment is below the top
 #: Typical background colour ratios (BGR) of the venues this runs in: warm gray walls and floor.
 BACKGROUND_BGR: Final[np.ndarray] = np.array([0.93, 1.0, 1.05])
 MAX_WB_GAIN: Final[float] = 1.3
@@ -65,10 +70,14 @@ TORSO = Band(0.19, 0.47)
 TORSO_CORE = Band(0.22, 0.45, 0.38, 0.62)
 UPPER_ARMS = Band(0.2, 0.3)
 FOREARMS = Band(0.36, 0.5)
-WAIST = Band(0.4, 0.64, 0.4, 0.6)
+WAIST = Band(0.4, 0.64, 0.3, 0.7)
 UPPER_ARMS_ROWS = Band(0.24, 0.3)
 FOREARMS_ROWS = Band(0.36, 0.44)
 PELVIS = Band(0.52, 0.62, 0.25, 0.75)
+NECK = Band(0.1, 0.17)
+BELT = Band(0.4, 0.6, 0.35, 0.65)
+FRONT_OPENING = Band(0.22, 0.4, 0.44, 0.56)
+KNEES = Band(0.63, 0.76, 0.15, 0.85)
 THIGHS = Band(0.63, 0.69)
 SHINS = Band(0.75, 0.9)
 FEET = Band(0.92, 0.97)
@@ -217,8 +226,10 @@ def garment_bottom(body: BodyCrop, upper: np.ndarray, lower: np.ndarray) -> floa
         return None
     rows, cols = body._slices(WAIST)
     lab = body.lab[rows, cols]
-    upper_like = (np.linalg.norm(lab - upper, axis=2) < np.linalg.norm(lab - lower, axis=2))
-    below = np.flatnonzero(upper_like.mean(axis=1) < 0.5)
+    to_lower = np.linalg.norm(lab - lower, axis=2)
+    # Lower-like rather than not upper-like: an open jacket's inner layer is neither.
+    lower_like = (to_lower < np.linalg.norm(lab - upper, axis=2)) & (to_lower < 2 * SAME_DELTA_E)
+    below = np.flatnonzero(lower_like.mean(axis=1) >= LOWER_ROW_SHARE)
     if below.size == 0:
         return None
     return (rows.start + int(below[0]) - body.top) / max(1, body.bottom - body.top)
@@ -259,3 +270,82 @@ def striped(body: BodyCrop, min_amplitude: float = 9.0) -> bool:
         return False
     signs = np.sign(core[np.abs(core) > min_amplitude / 4])
     return int(np.count_nonzero(np.diff(signs))) >= 4
+
+
+def unlike_share(body: BodyCrop, band: Band, references: list[np.ndarray],
+                 delta_e: float = 20.0, by_row: bool = False) -> float:
+    """Share of a band's non-skin foreground farther than ``delta_e`` from every reference.
+
+    With ``by_row`` the largest share over any two adjacent rows (a thin horizontal band such
+    as a belt), else the share over the whole band.
+    """
+    rows, cols = body._slices(band)
+    keep = body.foreground[rows, cols] & ~body.skin[rows, cols]
+    lab = body.lab[rows, cols]
+    unlike = np.ones(keep.shape, dtype=bool)
+    for reference in references:
+        unlike &= np.linalg.norm(lab - reference, axis=2) > delta_e
+    unlike &= keep
+    if not by_row:
+        total = int(keep.sum())
+        return float(unlike.sum() / total) if total else 0.0
+    counts, hits = keep.sum(axis=1), unlike.sum(axis=1)
+    if counts.size < 2:
+        return 0.0
+    pair_counts = counts[1:] + counts[:-1]
+    pair_hits = hits[1:] + hits[:-1]
+    shares = np.where(pair_counts > 0, pair_hits / np.maximum(pair_counts, 1), 0.0)
+    return float(shares.max())
+
+
+def lighter_share(body: BodyCrop, band: Band, reference: np.ndarray, delta_l: float = 10.0,
+                  delta_e: float = 45.0) -> float:
+    """Share of a band's non-skin foreground ``delta_l`` lighter than a ``(3,)`` Lab colour
+    yet within ``delta_e`` of it: faded fabric of the same garment, not background or skin."""
+    lab = body.pixels(band, skin=False)
+    if lab.shape[0] == 0:
+        return 0.0
+    near = np.linalg.norm(lab - reference, axis=1) < delta_e
+    lighter = lab[:, 0] > reference[0] + delta_l
+    return float((near & lighter).mean())
+
+
+def thin_band(body: BodyCrop, band: Band, upper: np.ndarray, lower: np.ndarray,
+              delta_e: float = 18.0, max_rows: int = 6) -> float:
+    """Strength of a thin horizontal band (a belt) between the upper and the lower garment.
+
+    Each row of the band is reduced to its median Lab colour (robust to arms and edges); a run of
+    at most ``max_rows`` rows unlike both garments, with upper-garment rows above it and
+    lower-garment rows below it, is a belt. Returns the run's smallest distance to the Lab
+    segment between the garments [Delta E] (0 when there is no such run): where the garments
+    meet, rows blur into mixtures of both, which lie near that segment.
+    """
+    rows, cols = body._slices(band)
+    keep = body.foreground[rows, cols]  # skin too: a brown belt passes the skin test
+    lab = body.lab[rows, cols]
+    counts = keep.sum(axis=1)
+    valid = counts >= 3
+    if valid.sum() < 6:
+        return 0.0
+    medians = np.array([np.median(lab[i][keep[i]], axis=0) if valid[i] else np.full(3, np.nan)
+                        for i in range(lab.shape[0])])
+    to_upper = np.linalg.norm(medians - upper, axis=1)
+    to_lower = np.linalg.norm(medians - lower, axis=1)
+    # Rows where the two garments meet blur into a mix of both: measure from the segment.
+    span = lower - upper
+    along = np.clip((medians - upper) @ span / max(float(span @ span), 1e-6), 0.0, 1.0)
+    unlike = np.linalg.norm(medians - (upper + along[:, None] * span), axis=1)
+    best = 0.0
+    for start in range(1, medians.shape[0] - 1):  # <= 30 x 6 runs
+        for length in range(1, max_rows + 1):
+            end = start + length
+            if end >= medians.shape[0]:
+                break
+            run = unlike[start:end]
+            if np.isnan(run).any() or run.min() < delta_e:
+                continue
+            above = to_upper[max(0, start - 4) : start]
+            below = to_lower[end : end + 4]
+            if np.nanmin(above, initial=np.inf) < delta_e and np.nanmin(below, initial=np.inf) < delta_e:
+                best = max(best, float(run.min()))
+    return best
