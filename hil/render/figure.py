@@ -53,8 +53,14 @@ def _shading_template(rng: np.random.Generator) -> np.ndarray:
     return template
 
 
+def _lab(rgb: tuple[int, int, int]) -> np.ndarray:
+    pixel = np.array([[rgb[::-1]]], dtype=np.float32) / 255.0
+    return cv2.cvtColor(pixel, cv2.COLOR_BGR2Lab)[0, 0]
+
+
 def _rgb_distance(a: tuple[int, int, int], b: tuple[int, int, int]) -> float:
-    return math.dist(a, b)
+    """CIE76 distance between two sRGB colours."""
+    return float(np.linalg.norm(_lab(a) - _lab(b)))
 
 
 def _bgr(rgb: tuple[int, int, int], gain: float) -> tuple[float, float, float, float]:
@@ -353,13 +359,15 @@ class _Brush:
         """A ribbed hem band in a darker shade of the knit."""
         h, hw = self.pose.h, self.pose.hip_half
         self._slices([(bottom + 0.03 * h, hw + 0.066, 0.111), (bottom, hw + 0.064, 0.11)],
-                     colour=self._shade(0.82))
+                     colour=self._shade(0.86))
 
     def _hoodie_front(self, bottom: float) -> None:
-        """Seen from the front: a kangaroo pocket and two drawstrings."""
+        """Seen from the front: the hood's rim round the neck, a kangaroo pocket, drawstrings."""
         pose, h, lift = self.pose, self.pose.h, self.pose.lift
         if pose.cam[1] <= 0.3:
             return
+        self._slices([(0.855 * h + lift, 0.1, 0.0), (0.815 * h + lift, 0.14, 0.0)],
+                     colour=self._shade(0.92))
         pocket = self._shade(0.8)
         self._slices([(bottom + 0.1 * h, 0.075, 0.0), (bottom + 0.02 * h, 0.1, 0.0)],
                      colour=pocket)

@@ -50,10 +50,10 @@ SHORT_SLEEVE_RATIO: Final[float] = 0.78
 STRIPED_FOREARM_SKIN: Final[float] = 0.3  # forearm skin share: short sleeves on a striped top
 SHIN_BARE: Final[float] = 0.7  # shin share unlike the lower garment above which legs are bare
 SHORTS_THIGH_BARE: Final[float] = 0.8  # bare thighs too: shorts (a skirt covers them)
-LONG_TOP_BOTTOM: Final[float] = 0.52  # a top ending below this height share is a jacket
-HOOD_SHARE: Final[float] = 0.3  # neck band share in the top's colour above which: a hood
-BELT_DELTA_E: Final[float] = 20.0  # a thin waist band this unlike both garments: a belt
-FRONT_OPENING: Final[float] = 0.45  # chest-centre share unlike the top: an open jacket
+LONG_TOP_BOTTOM: Final[float] = 0.53  # a top ending below this height share is a jacket
+HOOD_SHARE: Final[float] = 0.4  # neck band share in the top's colour above which: a hood
+BELT_DELTA_E: Final[float] = 25.0  # a thin waist band this unlike both garments: a belt
+FRONT_OPENING: Final[float] = 0.8  # chest-centre share unlike the top: an open jacket
 LIT_SHARE: Final[float] = 1.0  # share of a region's brightest pixels that name its colour
 #: Colours jeans come in (a beige or brown faded pair is rare: those are trousers).
 DENIM: Final[frozenset[str]] = frozenset({"blue", "navy", "black", "gray"})
@@ -83,7 +83,7 @@ class BodyFeatures:
     shin_bare: float  # share of the shins unlike the lower garment
     thigh_bare: float  # share of the thighs unlike the lower garment
     garment_bottom: float | None  # where the upper garment ends [height share]
-    hood: float = 0.0  # share of the neck band in the top's colour
+    hood: float = 0.0  # share beside the neck and head in the top's colour
     belt: float = 0.0  # largest share of a two-row band at the waist unlike both garments
     front_opening: float = 0.0  # share of the chest centre unlike the top
     denim_fade: float = 0.0  # share of the knees lighter than the lower garment
@@ -142,7 +142,7 @@ def measure(body: regions.BodyCrop) -> BodyFeatures:
     if torso.shape[0] >= 12:
         # The whole torso band's colour: the chest centre may be a jacket's inner layer.
         top_lab = np.median(torso, axis=0)
-        hood = body.share_near(regions.NECK, top_lab)
+        hood = regions.hood_share(body, top_lab)
         opening = regions.unlike_share(body, regions.FRONT_OPENING, [top_lab])
         if lower_lab is not None:
             belt = regions.thin_band(body, regions.BELT, top_lab, lower_lab)

@@ -11,11 +11,11 @@ rows    region       used for
 ======  ===========  =================================================
 0-4 %   crown        hair colour (front views show only a cap of hair)
 0-14 %  head         face visible? (skin share), skin tone
-10-17 % neck         a hood (the top's colour around the neck and the back of the head)
+10-17 % beside head  a hood (the top's colour beside the neck and the head)
 13-17 % beside neck  long hair (front), 18-26 % centre: long hair (back)
 19-47 % torso, arms  upper colour, stripes
 22-40 % centre       an open front (a jacket over a contrasting layer)
-40-60 % centre       a belt (unlike both garments): a tucked-in shirt
+36-62 % centre       a belt (unlike both garments): a tucked-in shirt
 36-50 % forearms     exposed skin = short sleeves
 52-62 % pelvis       lower colour
 62-69 % thighs       skirt hem (garment) vs shorts (skin)
@@ -74,8 +74,8 @@ WAIST = Band(0.4, 0.64, 0.3, 0.7)
 UPPER_ARMS_ROWS = Band(0.24, 0.3)
 FOREARMS_ROWS = Band(0.36, 0.44)
 PELVIS = Band(0.52, 0.62, 0.25, 0.75)
-NECK = Band(0.1, 0.17)
-BELT = Band(0.4, 0.6, 0.35, 0.65)
+NECK_SIDES = (Band(0.1, 0.17, 0.18, 0.38), Band(0.1, 0.17, 0.62, 0.82))
+BELT = Band(0.36, 0.62, 0.35, 0.65)
 FRONT_OPENING = Band(0.22, 0.4, 0.44, 0.56)
 KNEES = Band(0.63, 0.76, 0.15, 0.85)
 THIGHS = Band(0.63, 0.69)
@@ -349,3 +349,16 @@ def thin_band(body: BodyCrop, band: Band, upper: np.ndarray, lower: np.ndarray,
             if np.nanmin(above, initial=np.inf) < delta_e and np.nanmin(below, initial=np.inf) < delta_e:
                 best = max(best, float(run.min()))
     return best
+
+
+def hood_share(body: BodyCrop, top: np.ndarray, delta_e: float = SAME_DELTA_E) -> float:
+    """Share of all pixels beside the lower head and the neck within ``delta_e`` of the top's
+    ``(3,)`` Lab colour: a hood lying behind the neck sticks out on both sides of the head,
+    where otherwise there is background (the head, with hair maybe as dark as the top, is
+    left out)."""
+    shares = []
+    for band in NECK_SIDES:
+        rows, cols = body._slices(band)
+        near = np.linalg.norm(body.lab[rows, cols] - top, axis=2) < delta_e
+        shares.append(float((near & body.foreground[rows, cols]).mean()) if near.size else 0.0)
+    return max(shares)
