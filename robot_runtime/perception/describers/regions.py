@@ -346,7 +346,9 @@ def thin_band(body: BodyCrop, band: Band, upper: np.ndarray, lower: np.ndarray,
                 continue
             above = to_upper[max(0, start - 4) : start]
             below = to_lower[end : end + 4]
-            if np.nanmin(above, initial=np.inf) < delta_e and np.nanmin(below, initial=np.inf) < delta_e:
+            framed = (np.nanmin(above, initial=np.inf) < delta_e
+                      and np.nanmin(below, initial=np.inf) < delta_e)
+            if framed:
                 best = max(best, float(run.min()))
     return best
 

@@ -1,0 +1,148 @@
+"""Garment details of the drawn figures: what tells look-alike garments apart.
+
+Real garments of the same colour differ in visible ways, and the figures carry the coarse ones
+(a few centimetres or more, so they survive at 80 px tall and JPEG):
+
+- shirts are tucked in under a belt (the leather standing out most from both garments), with a
+  collar, and a button placket seen from the front;
+- sweaters end in a ribbed hem band in a darker shade of the knit;
+- hoodies have a hood lying behind the neck (beside it from the front, over the upper back from
+  behind), a rim round the neck, a kangaroo pocket and drawstrings;
+- jackets reach over the hips and, seen from the front, are open over a contrasting inner layer
+  between darker lapels;
+- jeans have a faded streak down the lower thigh, knee and upper shin and slimmer legs than
+  trousers, which are plain.
+
+:class:`GarmentDetails` is a mixin of the figure brush (:mod:`hil.render.figure`): it draws with
+the brush's primitives on the brush's canvas.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import cv2
+import numpy as np
+
+if TYPE_CHECKING:
+    from hil.world.state import Appearance
+
+SHIFT = 4  # cv2 fractional bits, as hil.render.figure
+AA = cv2.LINE_AA
+#: Belt leathers (sRGB): each shirt gets the one standing out most from both garments.
+BELTS = ((40, 28, 20), (150, 100, 55), (20, 20, 22))
+#: Where each top ends [share of the height]: shirts are tucked in, jackets reach over the hips.
+TOP_BOTTOM = {"shirt": 0.515, "sweater": 0.5, "t-shirt": 0.5, "hoodie": 0.5, "jacket": 0.42}
+
+
+def bgr(rgb: tuple[int, int, int], gain: float) -> tuple[float, float, float, float]:
+    return (min(255.0, rgb[2] * gain), min(255.0, rgb[1] * gain), min(255.0, rgb[0] * gain), 255.0)
+
+
+def _lab(rgb: tuple[int, int, int]) -> np.ndarray:
+    pixel = np.array([[rgb[::-1]]], dtype=np.float32) / 255.0
+    return cv2.cvtColor(pixel, cv2.COLOR_BGR2Lab)[0, 0]
+
+
+def _rgb_distance(a: tuple[int, int, int], b: tuple[int, int, int]) -> float:
+    """CIE76 distance between two sRGB colours."""
+    return float(np.linalg.norm(_lab(a) - _lab(b)))
+
+
+class GarmentDetails:
+    """Garment-specific drawing on top of the base figure (mixin of the figure brush)."""
+
+    canvas: np.ndarray
+    pose: Any
+    scale: float
+    light: float
+    a: Appearance
+    upper: tuple[float, float, float, float]
+    lower: tuple[float, float, float, float]
+
+    def _pt(self, point: tuple[float, float, float]) -> tuple[int, int]:
+        raise NotImplementedError
+
+    def _limb(self, a: tuple[float, float, float], b: tuple[float, float, float],
+              thickness_m: float, colour: tuple[float, ...]) -> None:
+        raise NotImplementedError
+
+    def _slices(self, levels: list[tuple[float, float, float]], centre: float = 0.0,
+                colour: tuple[float, ...] | None = None) -> None:
+        raise NotImplementedError
+
+    def _denim_fade(self, hip: tuple[float, float, float], knee: tuple[float, float, float],
+                    ankle: tuple[float, float, float]) -> None:
+        """Worn denim: a lighter, greyer streak down the lower thigh, knee and upper shin.
+
+        It starts below the seat (the pelvis keeps the jeans' own colour, which names them).
+        """
+        start = tuple(hip[i] + 0.55 * (knee[i] - hip[i]) for i in range(3))
+        end = tuple(knee[i] + 0.45 * (ankle[i] - knee[i]) for i in range(3))
+        faded = tuple(min(255.0, 0.55 * c * 1.5 + 0.45 * 150.0 * self.light) for c in
+                      self.lower[:3]) + (255.0,)
+        thick = max(1, int(round(0.065 * self.scale)))
+        cv2.line(self.canvas, self._pt(start), self._pt(end), faded, thick, AA, SHIFT)  # type: ignore[arg-type]
+
+    def _shade(self, factor: float) -> tuple[float, ...]:
+        return tuple(min(255.0, c * factor) for c in self.upper[:3]) + (255.0,)
+
+    def _shirt(self, bottom: float) -> None:
+        """Tucked in under a belt; a collar, and a button placket seen from the front."""
+        pose, h, lift, hw = self.pose, self.pose.h, self.pose.lift, self.pose.hip_half
+        belt = max(BELTS, key=lambda rgb: min(_rgb_distance(rgb, self.a.upper_rgb),
+                                              _rgb_distance(rgb, self.a.lower_rgb)))
+        self._slices([(bottom + 0.012 * h, hw + 0.066, 0.112), (bottom - 0.024 * h, hw + 0.062,
+                      0.108)], colour=bgr(belt, self.light))
+        collar = self._shade(1.15)
+        if pose.cam[1] > 0.3:
+            for side in (-1, 1):
+                self._limb((side * 0.055, 0.08, 0.835 * h + lift), (side * 0.012, 0.1,
+                           0.79 * h + lift), 0.03, collar)
+            self._limb((0.0, 0.1, 0.79 * h + lift), (0.0, 0.1, bottom + 0.01 * h), 0.014,
+                       self._shade(0.7))
+        else:
+            self._slices([(0.83 * h + lift, pose.shoulder_half * 0.3, 0.05),
+                          (0.815 * h + lift, pose.shoulder_half * 0.35, 0.055)], colour=collar)
+
+    def _sweater(self, bottom: float) -> None:
+        """A ribbed hem band in a darker shade of the knit."""
+        h, hw = self.pose.h, self.pose.hip_half
+        self._slices([(bottom + 0.03 * h, hw + 0.066, 0.111), (bottom, hw + 0.064, 0.11)],
+                     colour=self._shade(0.86))
+
+    def _hoodie_front(self, bottom: float) -> None:
+        """Seen from the front: the hood's rim round the neck, a kangaroo pocket, drawstrings."""
+        pose, h, lift = self.pose, self.pose.h, self.pose.lift
+        if pose.cam[1] <= 0.3:
+            return
+        self._slices([(0.855 * h + lift, 0.1, 0.0), (0.815 * h + lift, 0.14, 0.0)],
+                     colour=self._shade(0.92))
+        pocket = self._shade(0.8)
+        self._slices([(bottom + 0.1 * h, 0.075, 0.0), (bottom + 0.02 * h, 0.1, 0.0)],
+                     colour=pocket)
+        string = bgr((215, 215, 210), self.light)
+        for side in (-1, 1):
+            self._limb((side * 0.03, 0.1, 0.815 * h + lift), (side * 0.035, 0.11,
+                       0.74 * h + lift), 0.012, string)
+
+    def _jacket(self, bottom: float) -> None:
+        """Open front: a contrasting inner layer between dark lapel lines (front views)."""
+        pose, h, lift = self.pose, self.pose.h, self.pose.lift
+        if pose.cam[1] <= 0.35:
+            return
+        light = sum(self.a.upper_rgb) / 3.0 > 150
+        inner = bgr((60, 62, 68) if light else (228, 228, 222), self.light)
+        self._slices([(0.815 * h + lift, 0.05, 0.0), (bottom + 0.02 * h, 0.06, 0.0)],
+                     colour=inner)
+        lapel = self._shade(0.65)
+        for side in (-1, 1):
+            self._limb((side * 0.07, 0.1, 0.82 * h + lift), (side * 0.055, 0.11,
+                       0.68 * h + lift), 0.018, lapel)
+
+    def _hood(self) -> None:
+        """A hood lying down behind the neck and over the upper back."""
+        pose, h, lift = self.pose, self.pose.h, self.pose.lift
+        centre = pose.screen_x((0.0, -0.07, 0.0))
+        self._slices([(0.915 * h + lift, 0.085, 0.075), (0.875 * h + lift, 0.145, 0.11),
+                      (0.8 * h + lift, 0.16, 0.12)], centre=centre, colour=self._shade(0.92))
