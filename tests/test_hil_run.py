@@ -163,8 +163,15 @@ def _differences(a: Any, b: Any, path: str = "") -> list[str]:
 
 @pytest.mark.timeout(400)
 def test_same_seed_same_metrics(grid: GridResult, metrics: dict[str, Any], rerun: Path) -> None:
+    """The two runs import the working tree ~20 s apart: edits to the describer or renderer in
+    between (a shared checkout) make them differ (seen: upper garment types and so the wording
+    of a few descriptions, then CMC/mAP and bytes). The message names the observations."""
     again = json.loads((rerun / "metrics.json").read_text())
-    assert _differences(metrics, again) == []
     first = grid.run_dirs[0]
+    rows = [(first / "observations.jsonl").read_text().splitlines(),
+            (rerun / "observations.jsonl").read_text().splitlines()]
+    changed = [f"{json.loads(a)['obs_id']}@{json.loads(a)['robot']}: {json.loads(a)['text']!r}"
+               f" != {json.loads(b)['text']!r}" for a, b in zip(*rows, strict=False) if a != b]
+    assert _differences(metrics, again) == [], f"observations that differ: {changed}"
     for name in ("observations.jsonl", "queries.json", "gt.jsonl"):
         assert (first / name).read_text() == (rerun / name).read_text(), name
