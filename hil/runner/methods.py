@@ -17,6 +17,7 @@ from typing import Any
 METHODS: dict[str, dict[str, dict[str, Any]]] = {
     "td-sp": {"clustering": {"mode": "hybrid"}},
     "paper": {"clustering": {"mode": "paper"}},
+    "ve-sp": {"pipeline": {"embedding": "visual"}, "clustering": {"mode": "visual"}},
 }
 
 

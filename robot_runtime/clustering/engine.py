@@ -25,6 +25,7 @@ from robot_runtime.clustering.hybrid import HybridPolicy
 from robot_runtime.clustering.index import ClusterIndex
 from robot_runtime.clustering.paper import PaperPolicy
 from robot_runtime.clustering.similarity import AttributeSpace, add_votes, normalize, votes_of
+from robot_runtime.clustering.visual import VisualPolicy
 from robot_runtime.clustering.state import BoundedSet, ClusterState, TrackKey, TrackRegistry
 from robot_runtime.config.clustering import ClusteringConfig
 from robot_runtime.errors import InputError
@@ -100,8 +101,10 @@ class ClusterEngine:
         self._embed = embed
         self._summarizer = summarizer
         self.space = AttributeSpace(conflict_penalty=config.conflict_penalty)
-        self.policy: PaperPolicy | HybridPolicy = (
-            PaperPolicy(config) if config.mode == "paper" else HybridPolicy(config, self.space)
+        self.policy: PaperPolicy | HybridPolicy | VisualPolicy = (
+            PaperPolicy(config) if config.mode == "paper"
+            else VisualPolicy(config) if config.mode == "visual"
+            else HybridPolicy(config, self.space)
         )
         debounce = self.policy.summary_debounce_s
         self.summary_debounce_s = summary_debounce_s if debounce is None else debounce
@@ -136,6 +139,13 @@ class ClusterEngine:
                 return cluster_id
             cluster_id = nxt
         return cluster_id
+
+    def embedding_dims(self) -> tuple[int, int]:
+        """``(summary embedding size, observation embedding size)``, 0 before any cluster.
+
+        Equal in the text modes; visual mode pairs 384-D summaries with 128-D crop embeddings.
+        """
+        return int(self._index.representative.shape[1]), self._index.centroid_dim
 
     def stats(self) -> dict[str, int]:
         return {

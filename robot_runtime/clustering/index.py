@@ -18,6 +18,9 @@ class IndexFullError(TdspError):
 class ClusterIndex:
     """Rows of ``(representative embedding, centroid embedding, attribute vector)`` per cluster.
 
+    The representative ``(D_r,)`` and the centroid ``(D_c,)`` each keep one size, fixed by the
+    first cluster put (the same in text modes; visual mode has 128-D centroids).
+
     Args:
         attr_dim: columns of the attribute encoding (``AttributeSpace.dim``).
         max_rows: hard bound on clusters held.
@@ -29,6 +32,7 @@ class ClusterIndex:
         self.max_rows = max_rows
         self._capacity = min(initial_rows, max_rows)
         self._emb_dim = 0
+        self._centroid_dim = 0
         self.representative = np.zeros((0, 0), dtype=np.float32)
         self.centroid = np.zeros((0, 0), dtype=np.float32)
         self.attributes = np.zeros((self._capacity, attr_dim), dtype=np.float32)
@@ -46,13 +50,30 @@ class ClusterIndex:
     def row(self, cluster_id: str) -> int:
         return self._row_of[cluster_id]
 
-    def _ensure_embeddings(self, dim: int) -> None:
+    def _ensure_embeddings(self, representative_dim: int, centroid_dim: int) -> None:
+        """Allocate the embedding matrices on first use; later vectors must match their sizes.
+
+        The two sizes differ in visual mode (384-D summary sentence, 128-D visual centroid).
+        """
         if self._emb_dim == 0:
-            self._emb_dim = dim
-            self.representative = np.zeros((self._capacity, dim), dtype=np.float32)
-            self.centroid = np.zeros((self._capacity, dim), dtype=np.float32)
-        elif dim != self._emb_dim:
-            raise ValueError(f"embedding dimension {dim} differs from the index's {self._emb_dim}")
+            self._emb_dim, self._centroid_dim = representative_dim, centroid_dim
+            self.representative = np.zeros((self._capacity, representative_dim), dtype=np.float32)
+            self.centroid = np.zeros((self._capacity, centroid_dim), dtype=np.float32)
+            return
+        if representative_dim != self._emb_dim:
+            raise ValueError(
+                f"representative dimension {representative_dim} differs from the index's "
+                f"{self._emb_dim}"
+            )
+        if centroid_dim != self._centroid_dim:
+            raise ValueError(
+                f"centroid dimension {centroid_dim} differs from the index's {self._centroid_dim}"
+            )
+
+    @property
+    def centroid_dim(self) -> int:
+        """Size of the centroid vectors (0 until the first cluster is put)."""
+        return self._centroid_dim
 
     def _grow(self) -> None:
         if self._capacity >= self.max_rows:
@@ -80,7 +101,7 @@ class ClusterIndex:
         attributes: np.ndarray,
     ) -> None:
         """Insert or overwrite the vectors of one cluster."""
-        self._ensure_embeddings(int(representative.shape[0]))
+        self._ensure_embeddings(int(representative.shape[0]), int(centroid.shape[0]))
         row = self._row_of.get(cluster_id)
         if row is None:
             if not self._free:

@@ -6,19 +6,23 @@ apart so the engine module stays small. Pure: numpy only.
 
 from __future__ import annotations
 
+import logging
 import re
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from robot_runtime.clustering.similarity import add_votes, normalize
 from robot_runtime.clustering.state import ClusterState, TrackKey
+from robot_runtime.errors import InputError
 from robot_runtime.types import ClusterRecord, Description, MergeRecord, Observation
 
 if TYPE_CHECKING:
     from robot_runtime.clustering.engine import Assignment, ClusterEngine, Update
+
+logger = logging.getLogger(__name__)
 
 
 def _descriptions(members: Sequence[Observation]) -> list[Description]:
@@ -26,17 +30,23 @@ def _descriptions(members: Sequence[Observation]) -> list[Description]:
 
 
 def state_from_record(
-    record: ClusterRecord, members: Sequence[Observation], recent: int
+    record: ClusterRecord, members: Sequence[Observation], recent: int,
+    centroid_dim: int | None = None,
 ) -> ClusterState:
     """A cluster state from a record and (some of) its members.
 
     Votes and counts come from the record (the store keeps counts for evicted observations); the
-    centroid is the mean of the given members' embeddings, or the summary embedding if none.
+    centroid is the mean of the given members' embeddings, or if none the summary embedding (text
+    modes, ``centroid_dim`` None) or a zero vector of ``centroid_dim`` (visual mode: it matches
+    nothing until a member joins).
     """
     summary_embedding = normalize(np.asarray(record.embedding, dtype=np.float32).reshape(-1))
     if members:
         centroid_sum = np.sum([normalize(o.embedding) for o in members], axis=0).astype(np.float64)
         weight = float(len(members))
+    elif centroid_dim is not None:
+        centroid_sum = np.zeros(centroid_dim, dtype=np.float64)
+        weight = 0.0
     else:
         centroid_sum = summary_embedding.astype(np.float64)
         weight = 1.0
@@ -54,6 +64,25 @@ def state_from_record(
         recent=deque(_descriptions(members), maxlen=recent),
         revision=record.revision,
     )
+
+
+def centroid_dim_for(
+    engine: ClusterEngine, members: Iterable[Observation]
+) -> int | None:
+    """The centroid size a cluster without members gets: ``None`` in text modes (the summary
+    embedding stands in), else the index's visual size or the first member's.
+
+    Raises:
+        InputError: visual mode and no visual embedding seen yet to size it.
+    """
+    if engine.policy.name != "visual":
+        return None
+    if engine._index.centroid_dim:
+        return engine._index.centroid_dim
+    for obs in members:
+        return int(np.asarray(obs.embedding).size)
+    raise InputError("visual clustering: a cluster without member observations arrived before "
+                     "any visual embedding fixed the size of the centroids")
 
 
 def _add_members(
@@ -101,7 +130,8 @@ def _best_local(
     rows = engine._index.live_rows()
     if rows.size == 0:
         return None, None
-    embedding = remote.centroid() if engine.policy.name == "hybrid" else remote.summary_embedding
+    by_centroid = engine.policy.name in ("hybrid", "visual")
+    embedding = remote.centroid() if by_centroid else remote.summary_embedding
     scores = engine.policy.scores(engine._index, rows, embedding, engine.space.encode(remote.votes))
     if engine.policy.constrained:
         banned: set[str] = set()
@@ -132,7 +162,8 @@ def fold_remote(
         engine._reindex(state)
         return Assignment(known, False, "known", None, (state.record(),))
     fresh = [o for o in members if o.obs_id not in engine._seen]
-    remote = state_from_record(cluster, fresh, engine.config.recent_descriptions)
+    dim = None if fresh else centroid_dim_for(engine, members)
+    remote = state_from_record(cluster, fresh, engine.config.recent_descriptions, dim)
     for obs in fresh:
         engine._seen.add(obs.obs_id)
     local_id, score = _best_local(engine, remote, fresh)
@@ -205,9 +236,17 @@ def load_records(
 ) -> None:
     """See :meth:`ClusterEngine.load`."""
     pattern = re.compile(rf"^{re.escape(engine.robot_id)}:c(\d+)$")
+    all_members = (obs for kept in members.values() for obs in kept)
+    try:
+        dim = centroid_dim_for(engine, all_members)
+    except InputError:  # visual mode, no member held at all: a cluster is known by its members
+        logger.warning("visual clustering: no member observations in the store, %d clusters "
+                       "not loaded", len(clusters))
+        return
     for record in sorted(clusters, key=lambda r: r.last_seen):
         kept = sorted(members.get(record.cluster_id, ()), key=lambda o: o.t)
-        state = state_from_record(record, kept, engine.config.recent_descriptions)
+        state = state_from_record(record, kept, engine.config.recent_descriptions,
+                                  None if kept else dim)
         if len(engine._clusters) >= engine.config.max_clusters:
             engine._drop_stalest()
         engine._clusters[state.cluster_id] = state

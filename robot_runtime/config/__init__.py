@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from robot_runtime.config.base import Section, load_model, parse_model, read_toml
 from robot_runtime.config.base_link import BaseLinkConfig
@@ -26,6 +26,7 @@ from robot_runtime.config.robot import RobotConfig
 from robot_runtime.config.store import StoreConfig
 from robot_runtime.config.summary import SummaryConfig
 from robot_runtime.config.tracker import TrackerConfig
+from robot_runtime.config.visual import VisualConfig
 
 
 class DaemonConfig(Section):
@@ -46,6 +47,23 @@ class DaemonConfig(Section):
     exchange: ExchangeConfig = Field(default_factory=ExchangeConfig)
     exploration: ExplorationConfig = Field(default_factory=ExplorationConfig)
     pipeline: PipelineConfig = Field(default_factory=PipelineConfig)
+    visual: VisualConfig = Field(default_factory=VisualConfig)
+
+    @model_validator(mode="after")
+    def _visual_embeddings_cluster_visually(self) -> DaemonConfig:
+        """Visual embeddings and the visual clustering mode go together (ve-sp).
+
+        The text modes compare observations with summary-sentence embeddings, which a visual
+        observation embedding cannot be compared with.
+        """
+        visual_embedding = self.pipeline.embedding == "visual"
+        if visual_embedding != (self.clustering.mode == "visual"):
+            raise ValueError(
+                "pipeline.embedding = 'visual' and clustering.mode = 'visual' go together, got "
+                f"pipeline.embedding = {self.pipeline.embedding!r}, "
+                f"clustering.mode = {self.clustering.mode!r}"
+            )
+        return self
 
 
 def load_config(path: str | Path) -> DaemonConfig:
@@ -72,6 +90,7 @@ __all__ = [
     "StoreConfig",
     "SummaryConfig",
     "TrackerConfig",
+    "VisualConfig",
     "load_config",
     "load_model",
     "parse_model",

@@ -1,9 +1,11 @@
 """``[clustering]``: descriptions -> identities.
 
-Two modes share one engine (``robot_runtime/clustering/engine.py``): ``paper`` is the published
+Three modes share one engine (``robot_runtime/clustering/engine.py``): ``paper`` is the published
 rule (cosine between a new track's description and each cluster representative, one threshold);
 ``hybrid`` (default) adds slot-wise attribute agreement, cannot-link constraints and a periodic
 consolidation pass. The hybrid defaults come from the sweep recorded in ``docs/clustering.md``.
+``visual`` is the ``ve-sp`` baseline: the paper's rule on visual crop embeddings, compared with
+each cluster's centroid of member embeddings (threshold from the sweep in ``docs/baseline.md``).
 """
 
 from __future__ import annotations
@@ -16,14 +18,22 @@ from robot_runtime.config.base import Section
 
 
 class ClusteringConfig(Section):
-    mode: Literal["hybrid", "paper"] = Field(
-        "hybrid", description="'hybrid' (default, TD-SP) or 'paper' (cosine threshold only)"
+    mode: Literal["hybrid", "paper", "visual"] = Field(
+        "hybrid",
+        description="'hybrid' (default, TD-SP), 'paper' (cosine threshold only) or 'visual' "
+        "(ve-sp: cosine threshold on visual embeddings, needs pipeline.embedding = 'visual')",
     )
     threshold: float = Field(
         0.75,
         ge=-1,
         le=1,
         description="Paper mode: cosine above which a description joins a cluster",
+    )
+    visual_threshold: float = Field(
+        0.6,
+        ge=-1,
+        le=1,
+        description="Visual mode: cosine to a cluster's visual centroid above which a track joins",
     )
     hybrid_threshold: float = Field(
         1.3, ge=-5, le=5, description="Hybrid mode: combined score above which a track joins"

@@ -16,6 +16,11 @@ class PipelineConfig(Section):
         "'lockstep': one loop handles each frame completely before asking for the next, so a "
         "run against a lock-step frame server (the HIL) repeats exactly",
     )
+    embedding: Literal["text", "visual"] = Field(
+        "text",
+        description="What an observation's embedding is, so what clusters compare: 'text' (the "
+        "description's sentence embedding) or 'visual' (the crop's [visual] embedding, ve-sp)",
+    )
     thumbnail_height_px: int = Field(
         128, ge=16, le=480, description="Crops are scaled to this height for thumbnails [px]"
     )

@@ -14,7 +14,7 @@ class VisualConfig(Section):
         "reid", description="'reid' (the packaged int8 CNN) or 'histogram' (HSV colour floor)"
     )
     threads: int = Field(1, ge=1, le=16, description="onnxruntime intra-op threads")
-    model_path: str | None = Field(
-        None, min_length=1, description="Path to a re-id ONNX file instead of the packaged one"
+    model_path: str = Field(
+        "", description="Path to a re-id ONNX file instead of the packaged one ('': packaged)"
     )
     batch_size: int = Field(16, ge=1, le=256, description="Crops per inference [crops]")

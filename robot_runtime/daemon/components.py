@@ -22,20 +22,28 @@ def build_detector(config: DaemonConfig) -> Detector:
 
 
 def build_identity(config: DaemonConfig, store: Store, status: DaemonStatus) -> IdentityStage:
-    """Describer, embedder and clustering engine (warmed up), state rebuilt from the store."""
+    """Describer, embedder(s) and clustering engine (warmed up), state rebuilt from the store.
+
+    With ``pipeline.embedding = "visual"`` the ``[visual]`` crop embedder is built too (ve-sp).
+    """
     from robot_runtime.perception.describers import build_describer
     from robot_runtime.perception.embedder import MiniLmEmbedder
     from robot_runtime.summaries import build_summarizer
 
     describer = build_describer(config.describer)
     embedder = MiniLmEmbedder.from_config(config.embedder)
+    visual = None
+    if config.pipeline.embedding == "visual":
+        from robot_runtime.perception.visual import build_visual_embedder
+
+        visual = build_visual_embedder(config.visual)
     engine = ClusterEngine(config.clustering, config.robot.id, embed=embedder.embed,
                            summarizer=build_summarizer(config.summary),
                            summary_debounce_s=config.summary.debounce_s, next_seq=store.next_seq)
     records = store.clusters()
     engine.load(records, {r.cluster_id: store.members(r.cluster_id) for r in records})
     return IdentityStage(config.robot.id, config.pipeline, store, engine, describer, embedder,
-                         status, config.store.max_thumbnail_bytes)
+                         status, config.store.max_thumbnail_bytes, visual)
 
 
 def query_socket_path(config: DaemonConfig) -> Path:

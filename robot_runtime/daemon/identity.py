@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
@@ -22,6 +23,9 @@ from robot_runtime.perception.keyframes import Crop
 from robot_runtime.ports import Describer, Embedder
 from robot_runtime.types import ClusterRecord, MergeRecord, Observation
 from storage.store import Store
+
+if TYPE_CHECKING:
+    from robot_runtime.perception.visual import CropEmbedder
 
 logger = logging.getLogger(__name__)
 
@@ -43,9 +47,18 @@ def encode_thumbnail(image: np.ndarray, height_px: int, quality: int,
 
 
 class IdentityStage:
+    """Describe, embed, cluster and store crops.
+
+    Args:
+        embedder: the sentence embedder (descriptions; also kept for text queries).
+        visual: the crop embedder when ``pipeline.embedding = "visual"`` (ve-sp): the
+            observation's embedding is then its crop's visual embedding ``(D_v,)``, while the
+            describer still runs (summaries and text queries need the text).
+    """
+
     def __init__(self, robot_id: str, config: PipelineConfig, store: Store, engine: ClusterEngine,
                  describer: Describer, embedder: Embedder, status: DaemonStatus,
-                 max_thumbnail_bytes: int) -> None:
+                 max_thumbnail_bytes: int, visual: CropEmbedder | None = None) -> None:
         self.robot_id = robot_id
         self._config = config
         self.store = store
@@ -54,6 +67,7 @@ class IdentityStage:
         self.embedder = embedder
         self._status = status
         self._max_thumbnail = max_thumbnail_bytes
+        self._visual = visual
 
     def observe(self, crop: Crop, co_visible: frozenset[int]) -> Observation | None:
         """Describe, embed, cluster and store one crop; None if the crop was unusable."""
@@ -65,7 +79,10 @@ class IdentityStage:
             logger.debug("crop of track %d rejected: %s", crop.track_id, error)
             return None
         described = time.perf_counter()
-        embedding = self.embedder.embed([description.text])[0]
+        if self._visual is not None:
+            embedding = self._visual.embed([crop.image])[0]
+        else:
+            embedding = self.embedder.embed([description.text])[0]
         embedded = time.perf_counter()
         seq = self.store.next_seq()
         obs = Observation(

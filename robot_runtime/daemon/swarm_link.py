@@ -39,63 +39,28 @@ class SwarmSink:
         self._engine = engine
         self._now = now
         self._status = status
-        self._dim: int | None = None  # embedding size [floats], learned from the engine
+        # Embedding sizes [floats] of cluster summaries and of observations, learned from the
+        # engine (equal in text modes; visual mode pairs 384-D summaries with 128-D crops).
+        self._summary_dim: int | None = None
+        self._observation_dim: int | None = None
 
     def _check_dims(self, cluster: ClusterRecord, observations: Sequence[Observation]) -> None:
         """Refuse embeddings of another size than this robot's (a peer with another embedder)."""
-        if self._dim is None:
-            self._dim = next((r.embedding.size for r in self._engine.records()[:1]), None)
-        sizes = {cluster.embedding.size} | {o.embedding.size for o in observations}
-        expected = self._dim if self._dim is not None else cluster.embedding.size
-        if sizes != {expected}:
+        if self._summary_dim is None:
+            summary_dim, observation_dim = self._engine.embedding_dims()
+            if summary_dim:
+                self._summary_dim, self._observation_dim = summary_dim, observation_dim
+        summary_dim = self._summary_dim or cluster.embedding.size
+        sizes = {o.embedding.size for o in observations}
+        observation_dim = self._observation_dim or next(iter(sizes), None)
+        if cluster.embedding.size != summary_dim or sizes - {observation_dim}:
             raise InputError(
-                f"remote cluster {cluster.cluster_id}: embedding sizes {sorted(sizes)}, "
-                f"this robot uses {expected}"
+                f"remote cluster {cluster.cluster_id}: summary embedding size "
+                f"{cluster.embedding.size}, observation embedding sizes {sorted(sizes)}; this "
+                f"robot uses {summary_dim} and {observation_dim}"
             )
-        self._dim = expected
-
-    def apply_remote(
-        self, groups: Sequence[RemoteGroup], merges: Sequence[MergeRecord]
-    ) -> set[str]:
-        """Fold one chunk's clusters (with their new members) and merge records into the engine,
-        and persist every decision in one store transaction.
-
-        Returns:
-            Origins whose data was refused (embeddings of another size): nothing of theirs is
-            applied, so the exchange does not mark their range as held.
-        """
-        now = self._now()
-        refused: set[str] = set()
-        observations: list[tuple[Observation, str]] = []
-        records: dict[str, ClusterRecord] = {}
-        decided: list[MergeRecord] = []
-        for cluster, members in groups:
-            try:
-                self._check_dims(cluster, members)
-            except InputError as error:
-                refused |= {o.origin for o in members}
-                logger.warning("swarm: %s", error)
-                continue
-            assignment = self._engine.merge_remote(cluster, members, now)
-            observations += [(o, assignment.cluster_id) for o in members]
-            records.update((r.cluster_id, r) for r in assignment.changed)
-            decided += assignment.merges
-        for merge in merges:
-            if merge.origin in refused:
-                continue
-            update = self._engine.apply_merge(merge, now)
-            records.update((r.cluster_id, r) for r in update.changed)
-            decided += (merge, *update.merges)
-        self._store.commit(
-            observations=observations, clusters=list(records.values()), merges=decided
-        )
-        self._status.count("remote_observations", len(observations))
-        self._status.count("remote_merges", sum(m.origin not in refused for m in merges))
-        return refused
-
-    def note_version(self, origin: str, seq: int) -> None:
-        """Record that ``origin``'s events up to ``seq`` are held."""
-        self._store.advance_origin(origin, seq)
+        self._summary_dim = summary_dim
+        self._observation_dim = observation_dim
 
 
 def read_swarm_key(path: Path) -> bytes:

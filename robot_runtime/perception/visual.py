@@ -114,7 +114,7 @@ class OnnxReidEmbedder:
 
     @classmethod
     def from_config(cls, config: VisualConfig) -> OnnxReidEmbedder:
-        return cls(config.model_path, config.threads, config.batch_size)
+        return cls(config.model_path or None, config.threads, config.batch_size)
 
     def _warm_up(self) -> int:
         """Run one grey crop (first-run allocations) and return the embedding length."""
