@@ -77,7 +77,7 @@ def test_evaluate_store_by_hand() -> None:
 def test_empty_store() -> None:
     figures = evaluate_store([], people_ids=range(3))
     assert figures["purity"] == 0.0 and figures["people_found"] == 0 and figures["clusters"] == 0
-    assert figures["reid_queries"] == 0 and figures["cmc"]["1"] == 0.0
+    assert figures["reid_queries"] == 0 and figures["cmc"] is None and figures["map"] is None
 
 
 def test_average_figures() -> None:
@@ -90,3 +90,13 @@ def test_average_figures() -> None:
     assert swarm["cmc"] == pytest.approx({"1": 0.3, "5": 0.5, "10": 0.7, "20": 1.0})
     assert swarm["query_map"] == pytest.approx(0.5)
     assert "robot" not in swarm
+
+
+def test_robots_without_figures_are_left_out_of_the_swarm_mean() -> None:
+    rows = [{"robot": 0, "cmc": None, "map": None, "fragmentation": None, "purity": 0.0},
+            {"robot": 1, "cmc": {"1": 0.5, "5": 1.0, "10": 1.0, "20": 1.0}, "map": 0.6,
+             "fragmentation": 2.0, "purity": 0.8}]
+    swarm = average_figures(rows)
+    assert swarm["cmc"]["1"] == pytest.approx(0.5) and swarm["map"] == pytest.approx(0.6)
+    assert swarm["fragmentation"] == pytest.approx(2.0) and swarm["purity"] == pytest.approx(0.4)
+    assert average_figures([rows[0]])["cmc"] is None

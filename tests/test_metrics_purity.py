@@ -57,4 +57,4 @@ def test_perfect_and_empty_stores() -> None:
     assert purity(perfect, [0, 1, 2]) == normalized_purity(perfect, [0, 1, 2]) == 1.0
     assert fragmentation(perfect, [0, 1, 2]) == (1.0, 3)
     assert purity({}, [0, 1]) == normalized_purity({}, [0, 1]) == 0.0
-    assert fragmentation({}, [0, 1]) == (0.0, 0)
+    assert fragmentation({}, [0, 1]) == (None, 0)  # undefined: nobody found

@@ -29,7 +29,7 @@ def test_cmc_curve_and_ap() -> None:
 
 def test_no_valid_query() -> None:
     result = rank_queries([np.zeros(4, bool)])
-    assert result.queries == 0 and result.skipped == 1 and result.mean_ap == 0.0
+    assert result.queries == 0 and result.skipped == 1 and result.mean_ap is None and result.cmc is None
 
 
 def torchreid_eval(distmat: np.ndarray, q_pids: np.ndarray, g_pids: np.ndarray,

@@ -147,7 +147,8 @@ def evaluate_store(observations: Sequence[EvalObservation], people_ids: Iterable
     }
     if query_texts is not None and score_fn is not None:
         result = query_ranking(observations, query_texts, score_fn, people)
-        figures.update(query_rank1=result.cmc["1"], query_map=result.mean_ap,
+        figures.update(query_rank1=None if result.cmc is None else result.cmc["1"],
+                       query_map=result.mean_ap,
                        query_queries=result.queries, query_skipped=result.skipped)
     return figures
 
@@ -166,7 +167,8 @@ def average_figures(per_robot: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         values = [row.get(key) for row in per_robot]
         if key == "cmc":
             ranks = [str(r) for r in CMC_RANKS]
-            out[key] = {r: float(np.mean([v[r] for v in values if v is not None])) for r in ranks}
+            known = [v for v in values if v is not None]
+            out[key] = {r: float(np.mean([v[r] for v in known])) for r in ranks} if known else None
             continue
         numbers = [float(v) for v in values
                    if isinstance(v, int | float) and not isinstance(v, bool)]

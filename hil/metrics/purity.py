@@ -82,10 +82,13 @@ def normalized_purity(cluster_labels: Mapping[str, Labels], people_ids: Sequence
 
 
 def fragmentation(cluster_labels: Mapping[str, Labels],
-                  people_ids: Sequence[int]) -> tuple[float, int]:
-    """``(owned clusters / people found, people found)``, counting only people of the scenario."""
+                  people_ids: Sequence[int]) -> tuple[float | None, int]:
+    """``(owned clusters / people found, people found)``, counting only people of the scenario.
+
+    Fragmentation is None (undefined) when nobody was found.
+    """
     by_person = owned_clusters(ownership(cluster_labels))
     found = [p for p in people_ids if p in by_person]
     if not found:
-        return 0.0, 0
+        return None, 0
     return sum(len(by_person[p]) for p in found) / len(found), len(found)

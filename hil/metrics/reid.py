@@ -22,8 +22,8 @@ CMC_RANKS: tuple[int, ...] = (1, 5, 10, 20)
 class RankingResult:
     """CMC at :data:`CMC_RANKS` and mAP over the valid queries, with the query counts."""
 
-    cmc: dict[str, float]
-    mean_ap: float
+    cmc: dict[str, float] | None  # None when no query was valid (nothing to rank)
+    mean_ap: float | None
     queries: int  # valid queries: the denominators
     skipped: int  # queries without any relevant gallery entry
 
@@ -65,8 +65,8 @@ def rank_queries(ranked_relevance: Sequence[np.ndarray],
             continue
         curves.append(cmc_curve(relevant, max_rank))
         aps.append(average_precision(relevant))
-    if not curves:
-        return RankingResult({str(r): 0.0 for r in ranks}, 0.0, 0, skipped)
+    if not curves:  # undefined, not zero: a robot that saw nobody is left out of the mean
+        return RankingResult(None, None, 0, skipped)
     mean_curve = np.mean(curves, axis=0)
     return RankingResult({str(r): float(mean_curve[r - 1]) for r in ranks}, float(np.mean(aps)),
                          len(curves), skipped)
