@@ -62,6 +62,49 @@ class SwarmSink:
         self._summary_dim = summary_dim
         self._observation_dim = observation_dim
 
+    def apply_remote(
+        self, groups: Sequence[RemoteGroup], merges: Sequence[MergeRecord]
+    ) -> set[str]:
+        """Fold one chunk's clusters (with their new members) and merge records into the engine,
+        and persist every decision in one store transaction.
+
+        Returns:
+            Origins whose data was refused (embeddings of another size): nothing of theirs is
+            applied, so the exchange does not mark their range as held.
+        """
+        now = self._now()
+        refused: set[str] = set()
+        observations: list[tuple[Observation, str]] = []
+        records: dict[str, ClusterRecord] = {}
+        decided: list[MergeRecord] = []
+        for cluster, members in groups:
+            try:
+                self._check_dims(cluster, members)
+                assignment = self._engine.merge_remote(cluster, members, now)
+            except InputError as error:
+                refused |= {o.origin for o in members}
+                logger.warning("swarm: %s", error)
+                continue
+            observations += [(o, assignment.cluster_id) for o in members]
+            records.update((r.cluster_id, r) for r in assignment.changed)
+            decided += assignment.merges
+        for merge in merges:
+            if merge.origin in refused:
+                continue
+            update = self._engine.apply_merge(merge, now)
+            records.update((r.cluster_id, r) for r in update.changed)
+            decided += (merge, *update.merges)
+        self._store.commit(
+            observations=observations, clusters=list(records.values()), merges=decided
+        )
+        self._status.count("remote_observations", len(observations))
+        self._status.count("remote_merges", sum(m.origin not in refused for m in merges))
+        return refused
+
+    def note_version(self, origin: str, seq: int) -> None:
+        """Record that ``origin``'s events up to ``seq`` are held."""
+        self._store.advance_origin(origin, seq)
+
 
 def read_swarm_key(path: Path) -> bytes:
     """The shared swarm key (raw bytes of the key file, surrounding whitespace stripped)."""
