@@ -30,7 +30,7 @@ class ClusteringConfig(Section):
         description="Paper mode: cosine above which a description joins a cluster",
     )
     visual_threshold: float = Field(
-        0.6,
+        0.65,
         ge=-1,
         le=1,
         description="Visual mode: cosine to a cluster's visual centroid above which a track joins",
