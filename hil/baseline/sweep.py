@@ -10,7 +10,8 @@ cluster per track is pure), so the threshold is the one with the best BCubed F1.
 
 Run (seeds 2000-2003, never the evaluation seeds 0-4)::
 
-    OMP_NUM_THREADS=1 python -m hil.baseline.sweep .cache/baseline/v4/test-jitter.npz
+    OMP_NUM_THREADS=1 python -m hil.baseline.sweep .cache/baseline/test-jitter.npz \
+        .cache/baseline/test.npz [--model histogram]
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import argparse
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -27,8 +29,9 @@ from hil.metrics.purity import fragmentation, normalized_purity, purity
 from robot_runtime.attributes import PersonAttributes
 from robot_runtime.clustering.engine import ClusterEngine
 from robot_runtime.config.clustering import ClusteringConfig
+from robot_runtime.config.visual import VisualConfig
 from robot_runtime.errors import InputError
-from robot_runtime.perception.visual import OnnxReidEmbedder
+from robot_runtime.perception.visual import VISUAL_EMBEDDERS, build_visual_embedder
 from robot_runtime.types import Description, Observation
 
 THRESHOLDS = (0.3, 0.4, 0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9)
@@ -90,20 +93,25 @@ def cluster_world(embeddings: np.ndarray, people: np.ndarray, robots: np.ndarray
     for cluster, person in zip(resolved, people, strict=True):
         labels[str(cluster)].append(int(person))
     ids = sorted({int(p) for p in people})
-    frag, _found = fragmentation(labels, ids)
+    frag = fragmentation(labels, ids)[0]
     _, codes = np.unique(resolved, return_inverse=True)
     return {"purity": purity(labels, ids), "normalized_purity": normalized_purity(labels, ids),
-            "fragmentation": frag, "bcubed_f1": bcubed_f1(codes, people),
+            "fragmentation": float("nan") if frag is None else frag,
+            "bcubed_f1": bcubed_f1(codes, people),
             "clusters": float(len(labels)), "people": float(len(ids))}
 
 
-def sweep(crops: CropSet, thresholds: Sequence[float] = THRESHOLDS,
-          gap_s: float = 3.0) -> list[dict[str, float]]:
-    """Mean figures over the set's worlds, one row per threshold."""
+def sweep(crops: CropSet, thresholds: Sequence[float] = THRESHOLDS, gap_s: float = 3.0,
+          model: Literal["reid", "histogram"] = "reid") -> list[dict[str, float]]:
+    """Mean figures over the set's worlds, one row per threshold.
+
+    Args:
+        model: ``[visual] model`` whose embeddings are clustered ("reid" or "histogram").
+    """
     reused = sorted(set(crops.seeds.tolist()) & EVALUATION_SEEDS)
     if reused:
         raise InputError(f"the threshold sweep must not use evaluation seeds, got {reused}")
-    embeddings = OnnxReidEmbedder().embed(list(crops.images))
+    embeddings = build_visual_embedder(VisualConfig(model=model)).embed(list(crops.images))
     rows = []
     for threshold in thresholds:
         per_world = []
@@ -120,9 +128,11 @@ def sweep(crops: CropSet, thresholds: Sequence[float] = THRESHOLDS,
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="Sweep the ve-sp visual clustering threshold")
     parser.add_argument("crops", type=Path, nargs="+", help="crop sets (.npz) of seeds >= 1000")
+    parser.add_argument("--model", choices=sorted(VISUAL_EMBEDDERS), default="reid",
+                        help="visual embedder to cluster with (default: reid)")
     args = parser.parse_args(argv)
     for path in args.crops:
-        rows = sweep(CropSet.load(path))
+        rows = sweep(CropSet.load(path), model=args.model)
         best = max(rows, key=lambda r: r["bcubed_f1"])
         print(f"{path} (best BCubed F1 at threshold {best['threshold']})")
         print("threshold  purity  norm_purity  fragmentation  bcubed_f1  clusters  people")

@@ -25,8 +25,8 @@ from robot_runtime.clustering.hybrid import HybridPolicy
 from robot_runtime.clustering.index import ClusterIndex
 from robot_runtime.clustering.paper import PaperPolicy
 from robot_runtime.clustering.similarity import AttributeSpace, add_votes, normalize, votes_of
-from robot_runtime.clustering.visual import VisualPolicy
 from robot_runtime.clustering.state import BoundedSet, ClusterState, TrackKey, TrackRegistry
+from robot_runtime.clustering.visual import VisualPolicy
 from robot_runtime.config.clustering import ClusteringConfig
 from robot_runtime.errors import InputError
 from robot_runtime.ports import Summarizer

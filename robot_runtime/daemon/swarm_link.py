@@ -47,9 +47,9 @@ class SwarmSink:
     def _check_dims(self, cluster: ClusterRecord, observations: Sequence[Observation]) -> None:
         """Refuse embeddings of another size than this robot's (a peer with another embedder)."""
         if self._summary_dim is None:
-            summary_dim, observation_dim = self._engine.embedding_dims()
-            if summary_dim:
-                self._summary_dim, self._observation_dim = summary_dim, observation_dim
+            held_summary, held_observation = self._engine.embedding_dims()
+            if held_summary:
+                self._summary_dim, self._observation_dim = held_summary, held_observation
         summary_dim = self._summary_dim or cluster.embedding.size
         sizes = {o.embedding.size for o in observations}
         observation_dim = self._observation_dim or next(iter(sizes), None)
