@@ -76,7 +76,7 @@ def evaluate_run(result: RunResult) -> dict[str, Any]:
         "sim_seconds": round(result.sim_seconds, 3), "wall_seconds": round(result.wall_seconds, 3),
         "realtime_factor": round(result.sim_seconds / max(result.wall_seconds, 1e-9), 3),
         "robots": rows, "swarm": average_figures(rows),
-        "peak_rss_total_bytes": int(sum(result.peak_rss.values())),
+        "peak_rss_total_bytes": int(result.peak_rss.get(-1, 0)),
     }
     write_json(out / "metrics.json", metrics)
     with (out / "observations.jsonl").open("w") as handle:

@@ -142,10 +142,13 @@ def _wait(processes: dict[int, subprocess.Popen[bytes]]) -> None:
 
 
 def _rss(pid: int) -> int:
+    """Current resident set size of a process [bytes] (sampled while the run goes on, so the
+    peak reported is the running daemon's, after its models loaded and start-up memory was
+    returned; ``VmHWM`` would include the start-up transient)."""
     try:
         with open(f"/proc/{pid}/status") as handle:
             for line in handle:
-                if line.startswith("VmHWM:"):
+                if line.startswith("VmRSS:"):
                     return int(line.split()[1]) * 1024
     except OSError:
         pass
@@ -162,8 +165,10 @@ def _progress(request: RunRequest, duration: float, processes: dict[int, subproc
 
     def on_round(server: WorldServer) -> None:
         if server.round % 20 == 0:
-            for rid, process in processes.items():
-                peak[rid] = max(peak.get(rid, 0), _rss(process.pid))
+            sample = {rid: _rss(process.pid) for rid, process in processes.items()}
+            for rid, value in sample.items():
+                peak[rid] = max(peak.get(rid, 0), value)
+            peak[-1] = max(peak.get(-1, 0), sum(sample.values()))  # peak of the total
         if bar is not None:
             bar.n = round(min(server.world.t, duration), 1)
             radio = server.radio.stats
