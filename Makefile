@@ -48,20 +48,20 @@ SYSTOOLS := socat systemd-analyze chromium
 	fi
 	touch $@
 
-install: $(STAMP) $(DATA)/vtest.avi .cache/systools
+install: $(STAMP) $(DATA)/vtest.avi
 
 # The int8 detector, calibrated on rendered HIL frames of a seed no evaluation uses.
 CALIBRATION := .cache/calibration
 $(CALIBRATION)/gt.jsonl: | $(STAMP)
 	$(BIN)/tdsp hil render fifty-people --robot 0 --frames 240 --seed 1000 --out $(CALIBRATION)
 
-models: install $(CALIBRATION)/gt.jsonl
+models: $(STAMP) $(CALIBRATION)/gt.jsonl
 	$(BIN)/tdsp models list | grep -q "person-int8-320" || $(BIN)/tdsp models prepare --calibration $(CALIBRATION) --sizes 320
 
 demo: models
 	$(BIN)/tdsp hil demo --out out/demo
 
-test: install
+test: install .cache/systools
 	$(BIN)/python -m pytest -q tests
 
 bench: install
