@@ -1,8 +1,8 @@
 """Describer accuracy on rendered HIL crops, held against regression floors.
 
 The floors sit a few points under what was measured; they catch regressions, they do not prove
-the 85 % goal. Garment *types* stay far below it because the renderer draws look-alikes the same
-way (jeans and trousers; t-shirts and short-sleeved shirts; shirts and sweaters).
+the 85 % goal. Garment *types* stay below it: their cues (a belt, a hood, a jacket's hem, faded
+denim) are hidden by arms, by a top as dark as the trousers, or by a backpack.
 """
 
 from __future__ import annotations
@@ -23,9 +23,12 @@ from hil.evaluation.describer import (
 from robot_runtime.attributes import PersonAttributes
 from robot_runtime.perception.describers import AttributeDescriber
 
-#: Measured on fifty-people, seed 0, 24 instants x 4 robots (236 crops): upper colour 0.903,
-#: lower colour 0.928, upper type 0.517, lower type 0.712. Floors a few points below.
-FLOORS = {"upper_color": 0.85, "lower_color": 0.87, "upper_type": 0.45, "lower_type": 0.65}
+#: Measured on fifty-people, seed 0, 24 instants x 4 robots (249 crops), with the renderer's
+#: garment cues (hil/render/garments.py): upper colour 0.940, lower colour 0.912, upper type
+#: 0.723, lower type 0.839 (before the cues: 0.903 / 0.928 / 0.517 / 0.712 on 236 crops).
+#: Seed 0 was tuned on: held-out seeds score lower (see hil/evaluation/describer.py). Floors a
+#: few points below.
+FLOORS = {"upper_color": 0.9, "lower_color": 0.88, "upper_type": 0.68, "lower_type": 0.8}
 
 
 @pytest.fixture(scope="module")

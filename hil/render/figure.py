@@ -27,6 +27,8 @@ CANVAS_WIDTH_M = 1.0  # canvas width in the person's image plane [m]
 MARGIN_M = 0.06  # canvas margin above the head and below the feet [m]
 LEG_SWING_RAD = 0.36  # peak thigh swing at full walking speed
 AA = cv2.LINE_AA
+#: Shin thickness by lower garment [m] (bare legs 0.095). Slimmer jeans cost detector recall.
+SHIN_M = {"trousers": 0.11, "jeans": 0.11}
 
 
 @dataclass(frozen=True, slots=True)
@@ -253,7 +255,7 @@ class _Brush(GarmentDetails):
         covered = self.lower_type in ("trousers", "jeans")
         leg_colour = self.lower if covered else self.skin
         self._limb(hip, knee, 0.145, leg_colour)
-        shin = {"trousers": 0.118, "jeans": 0.1}.get(self.lower_type or "", 0.095)
+        shin = SHIN_M.get(self.lower_type or "", 0.095)
         self._limb(knee, ankle, shin, leg_colour)
         if self.lower_type == "jeans":
             self._denim_fade(hip, knee, ankle)

@@ -10,8 +10,7 @@ Real garments of the same colour differ in visible ways, and the figures carry t
   behind), a rim round the neck, a kangaroo pocket and drawstrings;
 - jackets reach over the hips and, seen from the front, are open over a contrasting inner layer
   between darker lapels;
-- jeans have a faded streak down the lower thigh, knee and upper shin and slimmer legs than
-  trousers, which are plain.
+- jeans have a faded streak down the lower thigh, knee and upper shin; trousers are plain.
 
 :class:`GarmentDetails` is a mixin of the figure brush (:mod:`hil.render.figure`): it draws with
 the brush's primitives on the brush's canvas.
@@ -19,6 +18,7 @@ the brush's primitives on the brush's canvas.
 
 from __future__ import annotations
 
+import functools
 from typing import TYPE_CHECKING, Any
 
 import cv2
@@ -32,7 +32,7 @@ AA = cv2.LINE_AA
 #: Belt leathers (sRGB): each shirt gets the one standing out most from both garments.
 BELTS = ((40, 28, 20), (150, 100, 55), (20, 20, 22))
 #: Where each top ends [share of the height]: shirts are tucked in, jackets reach over the hips.
-TOP_BOTTOM = {"shirt": 0.515, "sweater": 0.5, "t-shirt": 0.5, "hoodie": 0.5, "jacket": 0.42}
+TOP_BOTTOM = {"shirt": 0.515, "sweater": 0.5, "t-shirt": 0.5, "hoodie": 0.5, "jacket": 0.445}
 
 
 def bgr(rgb: tuple[int, int, int], gain: float) -> tuple[float, float, float, float]:
@@ -47,6 +47,12 @@ def _lab(rgb: tuple[int, int, int]) -> np.ndarray:
 def _rgb_distance(a: tuple[int, int, int], b: tuple[int, int, int]) -> float:
     """CIE76 distance between two sRGB colours."""
     return float(np.linalg.norm(_lab(a) - _lab(b)))
+
+
+@functools.lru_cache(maxsize=256)  # bound: one entry per garment colour pair in a cast
+def belt_for(upper: tuple[int, int, int], lower: tuple[int, int, int]) -> tuple[int, int, int]:
+    """The belt of :data:`BELTS` farthest (CIE76) from the nearer of the two garments."""
+    return max(BELTS, key=lambda rgb: min(_rgb_distance(rgb, upper), _rgb_distance(rgb, lower)))
 
 
 class GarmentDetails:
@@ -90,8 +96,7 @@ class GarmentDetails:
     def _shirt(self, bottom: float) -> None:
         """Tucked in under a belt; a collar, and a button placket seen from the front."""
         pose, h, lift, hw = self.pose, self.pose.h, self.pose.lift, self.pose.hip_half
-        belt = max(BELTS, key=lambda rgb: min(_rgb_distance(rgb, self.a.upper_rgb),
-                                              _rgb_distance(rgb, self.a.lower_rgb)))
+        belt = belt_for(self.a.upper_rgb, self.a.lower_rgb)
         self._slices([(bottom + 0.012 * h, hw + 0.066, 0.112), (bottom - 0.024 * h, hw + 0.062,
                       0.108)], colour=bgr(belt, self.light))
         collar = self._shade(1.15)

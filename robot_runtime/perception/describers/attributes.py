@@ -8,11 +8,14 @@ extent in the crop); the decisions here turn them into attributes:
 - sleeves: the top's colour is much narrower at the forearms than at the upper arms when the
   forearms are bare (this holds for pale skin under a colour cast, where skin tests fail);
 - lower type: shins unlike the lower garment are bare legs, bare thighs too make shorts, else a
-  skirt; covered legs in blue or navy are jeans, else trousers (the commoner reading of each
-  colour: the two look alike);
-- upper type: a skirt in the top's colour is a dress; short sleeves a t-shirt; long sleeves
-  ending low over the hips a jacket, at the waist a shirt or sweater (look-alikes are resolved to
-  the commoner one, so expect confusions there);
+  skirt; covered legs in a denim colour with a faded streak at the knees are jeans, else
+  trousers;
+- upper type: a skirt in the top's colour is a dress; the top's colour sticking out beside the
+  head is a hood (hoodie); a thin band unlike both garments at the waist is a belt over a
+  tucked-in shirt; then short sleeves are a t-shirt; a top ending low over the hips, or open
+  over a contrasting layer at the chest, a jacket; otherwise a sweater. The cues are the ones
+  real garments show and the HIL renderer draws (:mod:`hil.render.garments`); an arm over the
+  belt or a top as dark as the trousers hides them, so expect confusions there;
 - presentation only from weak cues (long hair, skirt, dress -> woman; short hair with trousers
   -> man), which lowers the confidence instead of pretending to know.
 
@@ -50,10 +53,10 @@ SHORT_SLEEVE_RATIO: Final[float] = 0.78
 STRIPED_FOREARM_SKIN: Final[float] = 0.3  # forearm skin share: short sleeves on a striped top
 SHIN_BARE: Final[float] = 0.7  # shin share unlike the lower garment above which legs are bare
 SHORTS_THIGH_BARE: Final[float] = 0.8  # bare thighs too: shorts (a skirt covers them)
-LONG_TOP_BOTTOM: Final[float] = 0.53  # a top ending below this height share is a jacket
-HOOD_SHARE: Final[float] = 0.4  # neck band share in the top's colour above which: a hood
+LONG_TOP_BOTTOM: Final[float] = 0.51  # a top ending below this height share is a jacket
+HOOD_SHARE: Final[float] = 0.4  # share beside the head in the top colour above which: a hood
 BELT_DELTA_E: Final[float] = 25.0  # a thin waist band this unlike both garments: a belt
-FRONT_OPENING: Final[float] = 0.8  # chest-centre share unlike the top: an open jacket
+FRONT_OPENING: Final[float] = 0.6  # chest-centre share unlike the top: an open jacket
 LIT_SHARE: Final[float] = 1.0  # share of a region's brightest pixels that name its colour
 #: Colours jeans come in (a beige or brown faded pair is rare: those are trousers).
 DENIM: Final[frozenset[str]] = frozenset({"blue", "navy", "black", "gray"})
@@ -145,7 +148,8 @@ def measure(body: regions.BodyCrop) -> BodyFeatures:
         hood = regions.hood_share(body, top_lab)
         opening = regions.unlike_share(body, regions.FRONT_OPENING, [top_lab])
         if lower_lab is not None:
-            belt = regions.thin_band(body, regions.BELT, top_lab, lower_lab)
+            belt = max(regions.thin_band(body, part, top_lab, lower_lab)
+                       for part in regions.BELT_PARTS)
             if upper_color is not None:
                 bottom = regions.garment_bottom(body, top_lab, lower_lab)
     if lower_lab is not None:
@@ -167,13 +171,13 @@ def measure(body: regions.BodyCrop) -> BodyFeatures:
     )
 
 
-def _upper_type(f: BodyFeatures, sleeves: str, lower_type: str | None,
-                presentation: str | None) -> str:
-    """Garment type from sleeves and length; between look-alikes the commoner one.
+def _upper_type(f: BodyFeatures, sleeves: str, lower_type: str | None) -> str:
+    """Garment type from the garment cues, in order of how specific they are.
 
-    A dress is a skirt in the top's colour; short sleeves are a t-shirt (short-sleeved shirts
-    look the same); long sleeves ending low over the hips are a jacket (hoodies look alike),
-    ending at the waist a shirt or a sweater, which look alike too.
+    A dress is a skirt in the top's colour; a hood makes a hoodie and a belt a (tucked-in)
+    shirt, whatever the sleeves; then short sleeves are a t-shirt; a top ending low over the
+    hips or open at the chest a jacket; a long-sleeved top with no cue a sweater (a shirt whose
+    belt is hidden reads as a sweater or a t-shirt).
     """
     if lower_type == "skirt" and f.upper_color == f.lower_color:
         return "dress"
@@ -216,7 +220,7 @@ def decide(features: BodyFeatures, skin_tone: str | None) -> PersonAttributes:
         presentation = "man"
     upper_type = None
     if f.upper_color is not None:
-        upper_type = _upper_type(f, sleeves, lower_type, presentation)
+        upper_type = _upper_type(f, sleeves, lower_type)
     return PersonAttributes(
         presentation=presentation, skin_tone=skin_tone, hair_color=f.hair_color,
         hair_length=hair_length, upper_type=upper_type, upper_color=f.upper_color,

@@ -29,6 +29,7 @@ Adapter module: cv2 for resizing and colour conversion.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Final
 
@@ -76,6 +77,8 @@ FOREARMS_ROWS = Band(0.36, 0.44)
 PELVIS = Band(0.52, 0.62, 0.25, 0.75)
 NECK_SIDES = (Band(0.1, 0.17, 0.18, 0.38), Band(0.1, 0.17, 0.62, 0.82))
 BELT = Band(0.36, 0.62, 0.35, 0.65)
+#: The waist in three column groups: a hand or forearm often hides one part of a belt.
+BELT_PARTS = (Band(0.36, 0.62, 0.18, 0.42), BELT, Band(0.36, 0.62, 0.58, 0.82))
 FRONT_OPENING = Band(0.22, 0.4, 0.44, 0.56)
 KNEES = Band(0.63, 0.76, 0.15, 0.85)
 THIGHS = Band(0.63, 0.69)
@@ -322,34 +325,36 @@ def thin_band(body: BodyCrop, band: Band, upper: np.ndarray, lower: np.ndarray,
     """
     rows, cols = body._slices(band)
     keep = body.foreground[rows, cols]  # skin too: a brown belt passes the skin test
-    lab = body.lab[rows, cols]
     counts = keep.sum(axis=1)
-    valid = counts >= 3
-    if valid.sum() < 6:
+    if (counts >= 3).sum() < 6:
         return 0.0
-    medians = np.array([np.median(lab[i][keep[i]], axis=0) if valid[i] else np.full(3, np.nan)
-                        for i in range(lab.shape[0])])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: too few pixels
+        medians = np.nanmedian(np.where(keep[:, :, None], body.lab[rows, cols], np.nan), axis=1)
+    medians[counts < 3] = np.nan
     to_upper = np.linalg.norm(medians - upper, axis=1)
     to_lower = np.linalg.norm(medians - lower, axis=1)
     # Rows where the two garments meet blur into a mix of both: measure from the segment.
     span = lower - upper
     along = np.clip((medians - upper) @ span / max(float(span @ span), 1e-6), 0.0, 1.0)
     unlike = np.linalg.norm(medians - (upper + along[:, None] * span), axis=1)
+    n = unlike.shape[0]
+    unlike = np.where(unlike >= delta_e, unlike, -np.inf)  # NaN and like rows end a run
+    upper_rows = np.concatenate([[0], np.cumsum(to_upper < delta_e)])
+    lower_rows = np.concatenate([[0], np.cumsum(to_lower < delta_e)])
+    starts = np.arange(n)
+    framed_above = upper_rows[starts] - upper_rows[np.maximum(0, starts - 4)] > 0
+    framed_below = lower_rows[np.minimum(n, starts + 4)] - lower_rows[starts] > 0
+    run_min = np.full(n, np.inf)
     best = 0.0
-    for start in range(1, medians.shape[0] - 1):  # <= 30 x 6 runs
-        for length in range(1, max_rows + 1):
-            end = start + length
-            if end >= medians.shape[0]:
-                break
-            run = unlike[start:end]
-            if np.isnan(run).any() or run.min() < delta_e:
-                continue
-            above = to_upper[max(0, start - 4) : start]
-            below = to_lower[end : end + 4]
-            framed = (np.nanmin(above, initial=np.inf) < delta_e
-                      and np.nanmin(below, initial=np.inf) < delta_e)
-            if framed:
-                best = max(best, float(run.min()))
+    for length in range(1, max_rows + 1):  # runs [start, start + length), start >= 1
+        start = np.arange(1, n - length)
+        if start.size == 0:
+            break
+        run_min[start] = np.minimum(run_min[start], unlike[start + length - 1])
+        ok = (run_min[start] >= delta_e) & framed_above[start] & framed_below[start + length]
+        if ok.any():
+            best = max(best, float(run_min[start][ok].max()))
     return best
 
 
