@@ -24,8 +24,8 @@ from robot_runtime.attributes import PersonAttributes
 from robot_runtime.perception.describers import AttributeDescriber
 
 #: Measured on fifty-people, seed 0, 24 instants x 4 robots (249 crops), with the renderer's
-#: garment cues (hil/render/garments.py): upper colour 0.940, lower colour 0.912, upper type
-#: 0.723, lower type 0.839 (before the cues: 0.903 / 0.928 / 0.517 / 0.712 on 236 crops).
+#: garment cues (hil/render/garments.py): upper colour 0.940, lower colour 0.920, upper type
+#: 0.731, lower type 0.823 (before the cues: 0.903 / 0.928 / 0.517 / 0.712 on 236 crops).
 #: Seed 0 was tuned on: held-out seeds score lower (see hil/evaluation/describer.py). Floors a
 #: few points below.
 FLOORS = {"upper_color": 0.9, "lower_color": 0.88, "upper_type": 0.68, "lower_type": 0.8}

@@ -31,6 +31,8 @@ SHIFT = 4  # cv2 fractional bits, as hil.render.figure
 AA = cv2.LINE_AA
 #: Belt leathers (sRGB): each shirt gets the one standing out most from both garments.
 BELTS = ((40, 28, 20), (150, 100, 55), (20, 20, 22))
+#: Faded denim: brightness gain, share of grey mixed in, streak width [m].
+FADE_GAIN, FADE_GREY, FADE_WIDTH_M = 1.5, 0.45, 0.045
 #: Where each top ends [share of the height]: shirts are tucked in, jackets reach over the hips.
 TOP_BOTTOM = {"shirt": 0.515, "sweater": 0.5, "t-shirt": 0.5, "hoodie": 0.5, "jacket": 0.445}
 
@@ -85,9 +87,9 @@ class GarmentDetails:
         """
         start = tuple(hip[i] + 0.55 * (knee[i] - hip[i]) for i in range(3))
         end = tuple(knee[i] + 0.45 * (ankle[i] - knee[i]) for i in range(3))
-        faded = tuple(min(255.0, 0.55 * c * 1.5 + 0.45 * 150.0 * self.light) for c in
-                      self.lower[:3]) + (255.0,)
-        thick = max(1, int(round(0.065 * self.scale)))
+        faded = tuple(min(255.0, (1 - FADE_GREY) * c * FADE_GAIN + FADE_GREY * 150.0 * self.light)
+                      for c in self.lower[:3]) + (255.0,)
+        thick = max(1, int(round(FADE_WIDTH_M * self.scale)))
         cv2.line(self.canvas, self._pt(start), self._pt(end), faded, thick, AA, SHIFT)  # type: ignore[arg-type]
 
     def _shade(self, factor: float) -> tuple[float, ...]:
