@@ -161,7 +161,10 @@ def _progress(request: RunRequest, duration: float, processes: dict[int, subproc
     if request.progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=round(duration, 1), unit="sim s", file=sys.stderr, dynamic_ncols=True)
+        tty = sys.stderr.isatty()  # a log file gets a line every 15 s, a terminal a live bar
+        bar = tqdm(total=round(duration, 1), unit="sim s", file=sys.stderr, dynamic_ncols=True,
+                   mininterval=0.5 if tty else 15.0)
+    last_refresh = [0.0]
 
     def on_round(server: WorldServer) -> None:
         if server.round % 20 == 0:
@@ -172,9 +175,13 @@ def _progress(request: RunRequest, duration: float, processes: dict[int, subproc
         if bar is not None:
             bar.n = round(min(server.world.t, duration), 1)
             radio = server.radio.stats
-            bar.set_postfix_str(f"frames {server.round * len(processes)}, radio "
-                                f"{sum(radio.delivered_bytes.values()) // 1024} KiB", refresh=False)
-            bar.refresh()
+            now = time.monotonic()
+            if now - last_refresh[0] >= bar.mininterval:
+                last_refresh[0] = now
+                bar.set_postfix_str(f"frames {server.round * len(processes)}, radio "
+                                    f"{sum(radio.delivered_bytes.values()) // 1024} KiB",
+                                    refresh=False)
+                bar.refresh()
             if server.world.t >= duration - 1e-9:
                 bar.close()
 
