@@ -21,6 +21,7 @@ from robot_runtime.config.detector import DetectorConfig
 from robot_runtime.errors import InputError, ModelError
 from robot_runtime.perception import yolo
 from robot_runtime.perception.models import resolve_detector_model
+from robot_runtime.perception.sessions import cpu_session
 from robot_runtime.perception.yolo_graph import static_input_size, with_input_size
 from robot_runtime.types import Detection
 
@@ -48,16 +49,8 @@ def load_detection_model(path: Path, input_size: int) -> onnx.ModelProto:
 
 
 def make_session(model: onnx.ModelProto | str | Path, threads: int) -> ort.InferenceSession:
-    """A CPU onnxruntime session with ``threads`` intra-op threads (and no inter-op pool)."""
-    options = ort.SessionOptions()
-    options.intra_op_num_threads = threads
-    options.inter_op_num_threads = 1
-    options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-    source = model.SerializeToString() if isinstance(model, onnx.ModelProto) else str(model)
-    try:
-        return ort.InferenceSession(source, options, providers=["CPUExecutionProvider"])
-    except Exception as error:  # onnxruntime raises its own Fail/InvalidGraph/... types
-        raise ModelError(f"onnxruntime cannot load the model: {error}") from None
+    """A CPU onnxruntime session (see :func:`robot_runtime.perception.sessions.cpu_session`)."""
+    return cpu_session(model, threads)
 
 
 def check_image(image: object) -> np.ndarray:

@@ -14,12 +14,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-import onnxruntime as ort
 from tokenizers import Tokenizer
 
 from robot_runtime.config.embedder import EmbedderConfig
 from robot_runtime.errors import InputError, ModelError
 from robot_runtime.perception.models import packaged_model
+from robot_runtime.perception.sessions import cpu_session
 
 logger = logging.getLogger(__name__)
 
@@ -71,14 +71,7 @@ class MiniLmEmbedder:
             "minilm-tokenizer")
         self.batch_size = batch_size
         self._tokenizer = load_tokenizer(tokenizer_path, max_tokens)
-        options = ort.SessionOptions()
-        options.intra_op_num_threads = threads
-        options.inter_op_num_threads = 1
-        try:
-            self._session = ort.InferenceSession(str(self.model_path), options,
-                                                 providers=["CPUExecutionProvider"])
-        except Exception as error:  # onnxruntime's own exception types
-            raise ModelError(f"{self.model_path}: onnxruntime cannot load it: {error}") from None
+        self._session = cpu_session(self.model_path, threads)
         names = [i.name for i in self._session.get_inputs()]
         missing = [n for n in ("input_ids", "attention_mask") if n not in names]
         if missing:

@@ -21,10 +21,10 @@ from typing import Protocol
 
 import cv2
 import numpy as np
-import onnxruntime as ort
 
 from robot_runtime.config.visual import VisualConfig
 from robot_runtime.errors import InputError, ModelError
+from robot_runtime.perception.sessions import cpu_session
 from robot_runtime.perception.tracking.appearance import DIM as HISTOGRAM_DIM
 from robot_runtime.perception.tracking.appearance import color_embeddings
 
@@ -96,14 +96,7 @@ class OnnxReidEmbedder:
         if not self.model_path.is_file():
             raise ModelError(f"re-id model {self.model_path}: no such file")
         self.batch_size = batch_size
-        options = ort.SessionOptions()
-        options.intra_op_num_threads = threads
-        options.inter_op_num_threads = 1
-        try:
-            self._session = ort.InferenceSession(str(self.model_path), options,
-                                                 providers=["CPUExecutionProvider"])
-        except Exception as error:  # onnxruntime's own exception types
-            raise ModelError(f"{self.model_path}: onnxruntime cannot load it: {error}") from None
+        self._session = cpu_session(self.model_path, threads)
         inputs = self._session.get_inputs()
         if len(inputs) != 1 or list(inputs[0].shape[1:]) != [3, CROP_HEIGHT, CROP_WIDTH]:
             shapes = [i.shape for i in inputs]
