@@ -160,7 +160,9 @@ class PersonAttributes:
 
     def known(self) -> dict[str, str | frozenset[str]]:
         """Only the slots that are known."""
-        return {f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None}
+        return {
+            f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None
+        }
 
     def merged_with(self, other: PersonAttributes) -> PersonAttributes:
         """Slots of ``other`` fill this one's unknown slots (this one wins on conflict)."""

@@ -84,7 +84,9 @@ class ExplorationLoop:
         deadline = time.monotonic() + wait_proximity_s
         fresh = False
         while True:
-            for message in self._link.recv(max(0.0, deadline - time.monotonic()) if not fresh else 0.0):
+            for message in self._link.recv(
+                max(0.0, deadline - time.monotonic()) if not fresh else 0.0
+            ):
                 if isinstance(message, Proximity):
                     self._ranges = [(r.bearing, r.range_m) for r in message.ranges]
                     self._ranges_t = self._clock()

@@ -26,7 +26,9 @@ class MessageSocket:
         self._buffer = bytearray()
 
     @classmethod
-    def connect_unix(cls, path: str, timeout_s: float = 10.0, max_bytes: int = 8 * 1024 * 1024) -> MessageSocket:
+    def connect_unix(
+        cls, path: str, timeout_s: float = 10.0, max_bytes: int = 8 * 1024 * 1024
+    ) -> MessageSocket:
         sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         sock.settimeout(timeout_s)
         try:
@@ -56,8 +58,8 @@ class MessageSocket:
             raise ProtocolError(f"incoming message of {length} bytes exceeds {self._max}")
         if len(self._buffer) < HEADER.size + length:
             return None
-        data = bytes(self._buffer[HEADER.size:HEADER.size + length])
-        del self._buffer[:HEADER.size + length]
+        data = bytes(self._buffer[HEADER.size : HEADER.size + length])
+        del self._buffer[: HEADER.size + length]
         try:
             message = msgpack.unpackb(data, raw=False)
         except Exception as error:  # msgpack raises several unrelated types

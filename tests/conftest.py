@@ -1,4 +1,4 @@
-"""Shared fixtures. Test data (OpenCV's vtest.avi) is fetched by `make test` into .cache/testdata."""
+"""Shared fixtures; `make test` fetches the test data (vtest.avi) into .cache/testdata."""
 
 from __future__ import annotations
 

@@ -13,8 +13,9 @@ def test_rank_queries_by_hand() -> None:
     # q1: relevant at ranks 2 and 4 -> rank-1 miss, AP = (1/2 + 2/4) / 2 = 0.5
     # q2: relevant at rank 1 of a 1-entry gallery -> hit everywhere, AP 1
     # q3: nothing relevant -> skipped
-    result = rank_queries([np.array([0, 1, 0, 1], bool), np.array([1], bool),
-                           np.array([0, 0], bool)])
+    result = rank_queries(
+        [np.array([0, 1, 0, 1], bool), np.array([1], bool), np.array([0, 0], bool)]
+    )
     assert result.cmc == {"1": 0.5, "5": 1.0, "10": 1.0, "20": 1.0}
     assert result.mean_ap == pytest.approx(0.75)
     assert (result.queries, result.skipped) == (2, 1)
@@ -23,17 +24,24 @@ def test_rank_queries_by_hand() -> None:
 def test_cmc_curve_and_ap() -> None:
     assert cmc_curve(np.array([0, 0, 1, 0], bool), 5).tolist() == [0, 0, 1, 1, 1]
     assert average_precision(np.array([1, 0, 1, 0, 0, 1], bool)) == pytest.approx(
-        (1 / 1 + 2 / 3 + 3 / 6) / 3)
+        (1 / 1 + 2 / 3 + 3 / 6) / 3
+    )
     assert average_precision(np.zeros(3, bool)) == 0.0
 
 
 def test_no_valid_query() -> None:
     result = rank_queries([np.zeros(4, bool)])
-    assert result.queries == 0 and result.skipped == 1 and result.mean_ap is None and result.cmc is None
+    assert (
+        result.queries == 0
+        and result.skipped == 1
+        and result.mean_ap is None
+        and result.cmc is None
+    )
 
 
-def torchreid_eval(distmat: np.ndarray, q_pids: np.ndarray, g_pids: np.ndarray,
-                   max_rank: int) -> tuple[np.ndarray, float]:
+def torchreid_eval(
+    distmat: np.ndarray, q_pids: np.ndarray, g_pids: np.ndarray, max_rank: int
+) -> tuple[np.ndarray, float]:
     """torchreid's eval_market1501 loop, with no camera filtering (all camids differ)."""
     indices = np.argsort(distmat, axis=1)
     matches = (g_pids[indices] == q_pids[:, np.newaxis]).astype(np.int32)
@@ -59,4 +67,5 @@ def test_agrees_with_torchreid_loop() -> None:
     result = rank_queries(ranked)
     assert result.mean_ap == pytest.approx(mean_ap)
     assert [result.cmc[k] for k in ("1", "5", "10", "20")] == pytest.approx(
-        [cmc[0], cmc[4], cmc[9], cmc[19]])
+        [cmc[0], cmc[4], cmc[9], cmc[19]]
+    )

@@ -14,28 +14,50 @@ from robot_runtime.swarm import codec
 from robot_runtime.types import ClusterRecord, MergeRecord, Observation
 
 
-def observation(seq: int = 3, origin: str = "r1", thumbnail: bytes | None = b"\xff\xd8jpeg") -> Observation:
+def observation(
+    seq: int = 3, origin: str = "r1", thumbnail: bytes | None = b"\xff\xd8jpeg"
+) -> Observation:
     vector = np.random.default_rng(seq).normal(size=384).astype(np.float32)
     return Observation(
-        obs_id=f"{origin}:{seq}", origin=origin, seq=seq, track_id=7, t=12.5, frame=125,
-        box=(10.0, 20.0, 60.0, 200.0), text="a woman in a green t-shirt",
-        attributes=PersonAttributes(presentation="woman", upper_color="green", upper_type="t-shirt",
-                                    accessories=frozenset({"backpack"})),
-        embedding=vector / np.linalg.norm(vector), confidence=0.8, thumbnail=thumbnail,
+        obs_id=f"{origin}:{seq}",
+        origin=origin,
+        seq=seq,
+        track_id=7,
+        t=12.5,
+        frame=125,
+        box=(10.0, 20.0, 60.0, 200.0),
+        text="a woman in a green t-shirt",
+        attributes=PersonAttributes(
+            presentation="woman",
+            upper_color="green",
+            upper_type="t-shirt",
+            accessories=frozenset({"backpack"}),
+        ),
+        embedding=vector / np.linalg.norm(vector),
+        confidence=0.8,
+        thumbnail=thumbnail,
     )
 
 
 def cluster() -> ClusterRecord:
     return ClusterRecord(
-        cluster_id="r1:c1", summary="a woman in a green t-shirt",
-        embedding=observation().embedding, attribute_votes={"upper_color": {"green": 3.0}},
-        member_count=3, first_seen=1.0, last_seen=12.5, robots=frozenset({"r1"}), revision=2,
+        cluster_id="r1:c1",
+        summary="a woman in a green t-shirt",
+        embedding=observation().embedding,
+        attribute_votes={"upper_color": {"green": 3.0}},
+        member_count=3,
+        first_seen=1.0,
+        last_seen=12.5,
+        robots=frozenset({"r1"}),
+        revision=2,
     )
 
 
 def test_observation_round_trip_with_and_without_thumbnail() -> None:
     obs = observation()
-    back, cluster_id = codec.decode_observation(codec.unpack(codec.pack(codec.encode_observation(obs, "r1:c1", True))))
+    back, cluster_id = codec.decode_observation(
+        codec.unpack(codec.pack(codec.encode_observation(obs, "r1:c1", True)))
+    )
     assert cluster_id == "r1:c1" and back.obs_id == obs.obs_id and back.attributes == obs.attributes
     assert back.thumbnail == obs.thumbnail and back.box == obs.box
     assert float(back.embedding @ obs.embedding) > 0.999
@@ -45,9 +67,13 @@ def test_observation_round_trip_with_and_without_thumbnail() -> None:
 
 def test_chunk_round_trip() -> None:
     body = codec.encode_chunk_parts(
-        "r2", {"r1": (2, 5)}, [codec.encode_observation(observation(), "r1:c1", False)],
+        "r2",
+        {"r1": (2, 5)},
+        [codec.encode_observation(observation(), "r1:c1", False)],
         [codec.encode_cluster(cluster())],
-        [codec.encode_merge(MergeRecord("r1:c9", "r1:c1", 3.0, "r1", 4))], last=True)
+        [codec.encode_merge(MergeRecord("r1:c9", "r1:c1", 3.0, "r1", 4))],
+        last=True,
+    )
     chunk = codec.decode_sync_chunk(body)
     assert chunk.to == "r2" and chunk.ranges == {"r1": (2, 5)} and chunk.last
     assert chunk.clusters[0].attribute_votes == {"upper_color": {"green": 3.0}}
@@ -78,7 +104,14 @@ def test_bad_observation_bodies(mutate) -> None:
 
 
 def test_chunk_events_must_lie_in_their_ranges() -> None:
-    body = codec.encode_chunk_parts("r2", {"r1": (5, 9)}, [codec.encode_observation(observation(seq=3), "r1:c1", False)], [], [], last=True)
+    body = codec.encode_chunk_parts(
+        "r2",
+        {"r1": (5, 9)},
+        [codec.encode_observation(observation(seq=3), "r1:c1", False)],
+        [],
+        [],
+        last=True,
+    )
     with pytest.raises(ProtocolError, match="outside"):
         codec.decode_sync_chunk(body)
 
@@ -86,8 +119,12 @@ def test_chunk_events_must_lie_in_their_ranges() -> None:
 def test_announce_and_query_checks() -> None:
     good = codec.encode_announce(codec.Announce((1.0, 2.0, 0.5), {"r1": 4}))
     assert codec.decode_announce(good).vector == {"r1": 4}
-    for bad in ({"pose": [1, 2], "vv": {}}, {"pose": [1, 2, 3], "vv": {"r1": -1}},
-                {"pose": [1, 2, 3], "vv": []}, {"vv": {}}):
+    for bad in (
+        {"pose": [1, 2], "vv": {}},
+        {"pose": [1, 2, 3], "vv": {"r1": -1}},
+        {"pose": [1, 2, 3], "vv": []},
+        {"vv": {}},
+    ):
         with pytest.raises(ProtocolError):
             codec.decode_announce(codec.pack(bad))
     with pytest.raises(ProtocolError, match="k must be"):
@@ -95,13 +132,29 @@ def test_announce_and_query_checks() -> None:
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.recursive(st.none() | st.booleans() | st.integers(-(2**63), 2**64 - 1) | st.floats() | st.text(max_size=20) | st.binary(max_size=20),
-                    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=5), inner, max_size=4),
-                    max_leaves=20))
+@given(
+    st.recursive(
+        st.none()
+        | st.booleans()
+        | st.integers(-(2**63), 2**64 - 1)
+        | st.floats()
+        | st.text(max_size=20)
+        | st.binary(max_size=20),
+        lambda inner: (
+            st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=5), inner, max_size=4)
+        ),
+        max_leaves=20,
+    )
+)
 def test_arbitrary_bodies_never_crash(value) -> None:
     data = msgpack.packb(value, use_bin_type=True)
-    for decode in (codec.decode_announce, codec.decode_sync_request, codec.decode_sync_chunk,
-                   codec.decode_query, codec.decode_answer):
+    for decode in (
+        codec.decode_announce,
+        codec.decode_sync_request,
+        codec.decode_sync_chunk,
+        codec.decode_query,
+        codec.decode_answer,
+    ):
         try:
             decode(data)
         except ProtocolError:

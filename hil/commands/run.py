@@ -14,7 +14,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _run_options(run, default_out=None)
     run.set_defaults(func=run_command)
     demo = subparsers.add_parser(
-        "demo", help=f"the main job: {DEMO_SCENARIO} with td-sp, metrics, the paper's queries, report")
+        "demo",
+        help=f"the main job: {DEMO_SCENARIO} with td-sp, metrics, the paper's queries, report",
+    )
     _run_options(demo, default_out="out/demo")
     demo.set_defaults(func=demo_command, scenario=DEMO_SCENARIO)
 
@@ -24,22 +26,32 @@ def _run_options(parser: argparse.ArgumentParser, default_out: str | None) -> No
 
     parser.add_argument("--method", default="td-sp", choices=sorted(METHODS))
     parser.add_argument("--seed", type=int, help="world seed (default: the scenario's)")
-    parser.add_argument("--minutes", type=float, help="simulated duration (default: the scenario's)")
+    parser.add_argument(
+        "--minutes", type=float, help="simulated duration (default: the scenario's)"
+    )
     parser.add_argument("--robots", type=int, help="number of robots (default: the scenario's)")
     parser.add_argument("--detector", default="int8", help="int8 (prepared), fp32 or a model path")
     parser.add_argument("--input-size", type=int, default=320, choices=(320, 480, 640))
-    parser.add_argument("--out", required=default_out is None, default=default_out,
-                        help="output directory")
+    parser.add_argument(
+        "--out", required=default_out is None, default=default_out, help="output directory"
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def _request(args: argparse.Namespace):  # noqa: ANN202
     from hil.runner.run import RunRequest
 
-    return RunRequest(scenario=args.scenario, method=args.method, seed=args.seed,
-                      minutes=args.minutes, robots=args.robots, detector=args.detector,
-                      input_size=args.input_size, out=Path(args.out),
-                      progress=not args.no_progress)
+    return RunRequest(
+        scenario=args.scenario,
+        method=args.method,
+        seed=args.seed,
+        minutes=args.minutes,
+        robots=args.robots,
+        detector=args.detector,
+        input_size=args.input_size,
+        out=Path(args.out),
+        progress=not args.no_progress,
+    )
 
 
 def run_command(args: argparse.Namespace) -> int:

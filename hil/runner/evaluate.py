@@ -61,21 +61,30 @@ def evaluate_run(result: RunResult) -> dict[str, Any]:
         copy_store(out / "robots" / name / DaemonConfig().store.path, copy)
         reader = Store.open_readonly(copy)
         try:
-            figures, observations = _evaluate_robot(reader, visible, people_ids, reference, embedder)
+            figures, observations = _evaluate_robot(
+                reader, visible, people_ids, reference, embedder
+            )
             answers[name] = _paper_queries(reader, embedder, out / "queries", name)
         finally:
             reader.close()
-        figures = {"robot": name, **figures,
-                   "bytes_sent": int(result.radio.get("sent_bytes", {}).get(rid, 0)),
-                   "bytes_received": int(result.radio.get("delivered_bytes", {}).get(rid, 0)),
-                   "peak_rss_bytes": int(result.peak_rss.get(rid, 0))}
+        figures = {
+            "robot": name,
+            **figures,
+            "bytes_sent": int(result.radio.get("sent_bytes", {}).get(rid, 0)),
+            "bytes_received": int(result.radio.get("delivered_bytes", {}).get(rid, 0)),
+            "peak_rss_bytes": int(result.peak_rss.get(rid, 0)),
+        }
         rows.append(figures)
         observation_rows.extend({"robot": name, **row} for row in observations)
     metrics = {
-        "scenario": result.scenario.name, "method": result.request.method, "seed": result.seed,
-        "sim_seconds": round(result.sim_seconds, 3), "wall_seconds": round(result.wall_seconds, 3),
+        "scenario": result.scenario.name,
+        "method": result.request.method,
+        "seed": result.seed,
+        "sim_seconds": round(result.sim_seconds, 3),
+        "wall_seconds": round(result.wall_seconds, 3),
         "realtime_factor": round(result.sim_seconds / max(result.wall_seconds, 1e-9), 3),
-        "robots": rows, "swarm": average_figures(rows),
+        "robots": rows,
+        "swarm": average_figures(rows),
         "peak_rss_total_bytes": int(result.peak_rss.get(-1, 0)),
     }
     write_json(out / "metrics.json", metrics)
@@ -86,25 +95,45 @@ def evaluate_run(result: RunResult) -> dict[str, Any]:
     return metrics
 
 
-def _evaluate_robot(reader: Any, visible: dict, people_ids: Sequence[int],
-                    reference: dict[int, str], embedder: Any) -> tuple[dict[str, Any], list[dict]]:
+def _evaluate_robot(
+    reader: Any, visible: dict, people_ids: Sequence[int], reference: dict[int, str], embedder: Any
+) -> tuple[dict[str, Any], list[dict]]:
     clusters = reader.clusters()
-    members = [(record.cluster_id, obs) for record in clusters
-               for obs in reader.members(record.cluster_id)]
+    members = [
+        (record.cluster_id, obs) for record in clusters for obs in reader.members(record.cluster_id)
+    ]
     gt = assign_ground_truth([(o.origin, o.frame, o.box) for _, o in members], visible)
-    evaluated = [EvalObservation(o.obs_id, cid, gt_id, np.asarray(o.embedding, np.float32))
-                 for (cid, o), gt_id in zip(members, gt, strict=True)]
+    evaluated = [
+        EvalObservation(o.obs_id, cid, gt_id, np.asarray(o.embedding, np.float32))
+        for (cid, o), gt_id in zip(members, gt, strict=True)
+    ]
     engine = local_engine_for(reader, DaemonConfig(), embedder)
     limit = max(1, len(clusters))
 
     def score(text: str) -> dict[str, float]:
         return {hit.cluster_id: float(hit.score) for hit in engine.query(text, k=min(limit, 100))}
 
-    figures = evaluate_store(evaluated, people_ids, [c.cluster_id for c in clusters],
-                             query_texts=reference, score_fn=score)
-    rows = [{"obs_id": o.obs_id, "origin": o.origin, "cluster_id": cid, "track_id": o.track_id,
-             "t": o.t, "frame": o.frame, "box": [round(v, 1) for v in o.box], "text": o.text,
-             "gt_id": gt_id} for (cid, o), gt_id in zip(members, gt, strict=True)]
+    figures = evaluate_store(
+        evaluated,
+        people_ids,
+        [c.cluster_id for c in clusters],
+        query_texts=reference,
+        score_fn=score,
+    )
+    rows = [
+        {
+            "obs_id": o.obs_id,
+            "origin": o.origin,
+            "cluster_id": cid,
+            "track_id": o.track_id,
+            "t": o.t,
+            "frame": o.frame,
+            "box": [round(v, 1) for v in o.box],
+            "text": o.text,
+            "gt_id": gt_id,
+        }
+        for (cid, o), gt_id in zip(members, gt, strict=True)
+    ]
     return figures, rows
 
 
@@ -122,5 +151,7 @@ def _paper_queries(reader: Any, embedder: Any, images: Path, robot: str) -> list
         if thumbnail:
             image = images / f"{robot}-q{number}.jpg"
             image.write_bytes(thumbnail)
-        out.append({"query": text, "answer": {**hit.to_json(), "image": image.name if image else None}})
+        out.append(
+            {"query": text, "answer": {**hit.to_json(), "image": image.name if image else None}}
+        )
     return out

@@ -30,8 +30,9 @@ class PtyFirmware:
         tty.setraw(self.master)
         os.set_blocking(self.master, False)
         self.slave_path = os.ttyname(self._slave)
-        settings = FirmwareSettings(watchdog_s=watchdog_s, odometry_period_s=NEVER,
-                                    proximity_period_s=NEVER)
+        settings = FirmwareSettings(
+            watchdog_s=watchdog_s, odometry_period_s=NEVER, proximity_period_s=NEVER
+        )
         self.core = FirmwareCore(settings)
         self._bytes_per_s = baud / 10
         self._pending = bytearray()
@@ -55,12 +56,15 @@ class PtyFirmware:
         self._queue(self.core.tick(time.monotonic()))
         self._drain()
 
-    def publish_round(self, odometry: Sequence[float], ranges: Sequence[float],
-                      bearings: Sequence[float]) -> None:
+    def publish_round(
+        self, odometry: Sequence[float], ranges: Sequence[float], bearings: Sequence[float]
+    ) -> None:
         """One ODOMETRY and one PROXIMITY for this round (nothing before a handshake)."""
         x, y, theta, v, w = odometry
         self._queue(self.core.publish(Odometry(x, y, theta, v, w)))
-        beams = tuple(ProximityRange(float(b), float(r)) for b, r in zip(bearings, ranges, strict=True))
+        beams = tuple(
+            ProximityRange(float(b), float(r)) for b, r in zip(bearings, ranges, strict=True)
+        )
         self._queue(self.core.publish(Proximity(beams)))
         self._drain()
 

@@ -58,9 +58,15 @@ class RoundStats:
 class WorldServer:
     """Runs one scenario for ``duration_s`` simulated seconds against connected daemons."""
 
-    def __init__(self, world: World, socket_path: Path, gt_log: IO[str] | None,
-                 duration_s: float, baud: int = 115_200,
-                 on_round: Callable[[WorldServer], None] | None = None) -> None:
+    def __init__(
+        self,
+        world: World,
+        socket_path: Path,
+        gt_log: IO[str] | None,
+        duration_s: float,
+        baud: int = 115_200,
+        on_round: Callable[[WorldServer], None] | None = None,
+    ) -> None:
         self.world = world
         scenario = world.scenario
         self.spec = scenario.camera
@@ -69,8 +75,13 @@ class WorldServer:
         self.duration_s = duration_s
         self.renderer = Renderer(self.spec, world.venue, world.obstacles, world.seed)
         comm = scenario.communication
-        self.radio = Radio(comm.enabled, comm.range_m, comm.loss, comm.bandwidth_bps,
-                           np.random.default_rng([world.seed, 7]))
+        self.radio = Radio(
+            comm.enabled,
+            comm.range_m,
+            comm.loss,
+            comm.bandwidth_bps,
+            np.random.default_rng([world.seed, 7]),
+        )
         self.robots = {rid: RobotLinks(PtyFirmware(baud=baud)) for rid in world.robot_ids}
         self.socket_path = Path(socket_path)
         self._gt_log = gt_log
@@ -81,7 +92,9 @@ class WorldServer:
         self.stats = RoundStats()
         self.round = 0
         n_beams = scenario.base.proximity_beams
-        self._bearings = [math.remainder(2 * math.pi * k / n_beams, 2 * math.pi) for k in range(n_beams)]
+        self._bearings = [
+            math.remainder(2 * math.pi * k / n_beams, 2 * math.pi) for k in range(n_beams)
+        ]
         for rid, links in self.robots.items():
             self._selector.register(links.firmware.fileno(), selectors.EVENT_READ, ("pty", rid))
 
@@ -107,8 +120,11 @@ class WorldServer:
         deadline = time.monotonic() + ready_timeout_s
         while not self._all_connected():
             if time.monotonic() > deadline:
-                missing = [r for r, links in self.robots.items()
-                           if not (links.camera and links.radio and links.firmware.handshakes)]
+                missing = [
+                    r
+                    for r, links in self.robots.items()
+                    if not (links.camera and links.radio and links.firmware.handshakes)
+                ]
                 raise LinkError(f"robots {missing} did not connect within {ready_timeout_s} s")
             self._pump(0.05)
         while self.world.t < self.duration_s - 1e-9:
@@ -124,8 +140,10 @@ class WorldServer:
                 self._reply(links.camera, {"op": "end"})
 
     def _all_connected(self) -> bool:
-        return all(links.camera and links.radio and links.firmware.handshakes
-                   for links in self.robots.values())
+        return all(
+            links.camera and links.radio and links.firmware.handshakes
+            for links in self.robots.values()
+        )
 
     def _pump(self, timeout_s: float) -> None:
         for key, _ in self._selector.select(timeout_s):
@@ -189,8 +207,15 @@ class WorldServer:
         setattr(self.robots[rid], role, conn)
         self._selector.modify(sock, selectors.EVENT_READ, (role, rid))
         if role == "camera":
-            self._reply(conn, {"op": "welcome", "fps": self.spec.fps, "width": self.spec.width,
-                               "height": self.spec.height})
+            self._reply(
+                conn,
+                {
+                    "op": "welcome",
+                    "fps": self.spec.fps,
+                    "width": self.spec.width,
+                    "height": self.spec.height,
+                },
+            )
         return role, rid
 
     def _reply(self, conn: MessageSocket, message: dict) -> None:
@@ -222,8 +247,10 @@ class WorldServer:
             links.waiting = False
             if links.camera is None:
                 continue
-            self._reply(links.camera, {"op": "frame", "index": self.round, "t": self.world.t,
-                                       "jpeg": rendered.jpeg()})
+            self._reply(
+                links.camera,
+                {"op": "frame", "index": self.round, "t": self.world.t, "jpeg": rendered.jpeg()},
+            )
             links.frames += 1
             if self._gt_log is not None:
                 self._write_gt(rid, rendered)
@@ -235,12 +262,29 @@ class WorldServer:
 
     def _write_gt(self, rid: int, rendered: Any) -> None:
         x, y, theta = self.world.true_pose(rid)
-        people = [{"id": p.id, "box": list(p.box), "visible_box": list(p.visible_box),
-                   "visible_fraction": p.visible_fraction, "distance_m": p.distance_m}
-                  for p in rendered.people]
+        people = [
+            {
+                "id": p.id,
+                "box": list(p.box),
+                "visible_box": list(p.visible_box),
+                "visible_fraction": p.visible_fraction,
+                "distance_m": p.distance_m,
+            }
+            for p in rendered.people
+        ]
         assert self._gt_log is not None
-        self._gt_log.write(json.dumps({"frame": self.round, "t": round(self.world.t, 6),
-                                       "robot": rid, "pose": [x, y, theta], "people": people}) + "\n")
+        self._gt_log.write(
+            json.dumps(
+                {
+                    "frame": self.round,
+                    "t": round(self.world.t, 6),
+                    "robot": rid,
+                    "pose": [x, y, theta],
+                    "people": people,
+                }
+            )
+            + "\n"
+        )
 
     def close(self) -> None:
         for links in self.robots.values():

@@ -56,12 +56,18 @@ def run_query(args: argparse.Namespace) -> int:
 
     config = load_config(args.config) if args.config else DaemonConfig()
     exchange = config.exchange
-    key_path = Path(args.key_file) if args.key_file else Path(config.robot.data_dir) / exchange.swarm_key_file
+    key_path = (
+        Path(args.key_file)
+        if args.key_file
+        else Path(config.robot.data_dir) / exchange.swarm_key_file
+    )
     sender = station_id()
-    envelope = Envelope(read_swarm_key(key_path), sender, time.time_ns() // 1000,
-                        exchange.max_message_bytes)
-    transport = open_transport(args.transport or exchange.transport, sender.replace("-", "_"),
-                               exchange.max_message_bytes)
+    envelope = Envelope(
+        read_swarm_key(key_path), sender, time.time_ns() // 1000, exchange.max_message_bytes
+    )
+    transport = open_transport(
+        args.transport or exchange.transport, sender.replace("-", "_"), exchange.max_message_bytes
+    )
     try:
         time.sleep(0.5)  # let discovery find the robots before asking
         answers = ask_swarm(envelope, transport, args.text, args.k, args.timeout)
@@ -76,15 +82,25 @@ def run_query(args: argparse.Namespace) -> int:
                 out.mkdir(parents=True, exist_ok=True)
                 image = out / f"{answer.robot}-{rank}.jpg"
                 image.write_bytes(result["thumbnail"])
-            rows.append({"robot": answer.robot, "rank": rank, "cluster_id": result["cluster_id"],
-                         "summary": result["summary"], "score": result["score"],
-                         "members": result["members"], "image": str(image) if image else None})
+            rows.append(
+                {
+                    "robot": answer.robot,
+                    "rank": rank,
+                    "cluster_id": result["cluster_id"],
+                    "summary": result["summary"],
+                    "score": result["score"],
+                    "members": result["members"],
+                    "image": str(image) if image else None,
+                }
+            )
     if args.json:
         print(json.dumps(rows, indent=2))
     elif not rows:
         print("no robot answered")
     else:
         for row in rows:
-            print(f"{row['robot']:12s} {row['score']:6.3f}  {row['summary']}"
-                  + (f"  [{row['image']}]" if row["image"] else ""))
+            print(
+                f"{row['robot']:12s} {row['score']:6.3f}  {row['summary']}"
+                + (f"  [{row['image']}]" if row["image"] else "")
+            )
     return 0 if rows else 1

@@ -10,11 +10,15 @@ from robot_runtime.config.base import Section
 class ExchangeConfig(Section):
     enabled: bool = Field(True, description="Take part in the swarm exchange")
     transport: str = Field(
-        "ros2:///swarm", min_length=1, description="Peer transport: ros2:///NAMESPACE or relay://PATH"
+        "ros2:///swarm",
+        min_length=1,
+        description="Peer transport: ros2:///NAMESPACE or relay://PATH",
     )
     range_m: float = Field(3.0, gt=0, le=1000, description="Sync with robots closer than this [m]")
     announce_period_s: float = Field(1.0, gt=0, le=60, description="Announce period [s]")
-    cooldown_s: float = Field(30.0, ge=0, le=3600, description="Min time between syncs of a pair [s]")
+    cooldown_s: float = Field(
+        30.0, ge=0, le=3600, description="Min time between syncs of a pair [s]"
+    )
     share_images: bool = Field(False, description="Send thumbnails to peers (privacy: off)")
     swarm_key_file: str = Field(
         "swarm.key", min_length=1, description="File with the shared HMAC key, relative to data_dir"
