@@ -69,7 +69,9 @@ bench: install
 
 lint: install
 	$(BIN)/ruff check robot_runtime hil firmware_bridge storage tests
-	$(BIN)/mypy robot_runtime/attributes.py robot_runtime/types.py firmware_bridge storage
+	$(BIN)/mypy robot_runtime/attributes.py robot_runtime/types.py robot_runtime/clustering \
+	  robot_runtime/perception/tracking robot_runtime/perception/yolo.py \
+	  robot_runtime/perception/textparse.py robot_runtime/swarm hil/metrics firmware_bridge storage
 
 # The full grid: the paper's four scenarios and eight-robots, every method of hil/runner/methods.py
 # (the command's default), seeds 0, 1, 2. Resumable: finished runs are kept.

@@ -93,7 +93,7 @@ class MessageSocket:
 
     def recv_ready(self) -> list[dict[str, Any]]:
         """Every complete message already received, without waiting."""
-        messages = []
+        messages: list[dict[str, Any]] = []
         while True:
             message = self._take()
             if message is None and not self._fill(0.0):
