@@ -145,3 +145,20 @@ def test_command_summarizes_a_finished_grid(tmp_path: Path) -> None:
     assert td_sp[header.index("seeds")] == "2"
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["results"]["smoke"]["td-sp"]["seeds"] == [0, 1]
+
+
+def test_configuration_overrides_parse_and_reach_the_robot_config(tmp_path: Path) -> None:
+    from hil.runner.methods import parse_overrides, robot_config
+    from robot_runtime.config import load_config
+    from robot_runtime.errors import ConfigError
+
+    overrides = parse_overrides(["clustering.hybrid_threshold=1.1", "describer.phrasing=canonical"])
+    text = robot_config("td-sp", 0, 3, tmp_path, "sim:///x?robot=0", "pty:///dev/null",
+                        "relay:///x?robot=0", tmp_path / "q.sock", "fp32", 320, 5.0, overrides)
+    (tmp_path / "robot.toml").write_text(text)
+    config = load_config(tmp_path / "robot.toml")
+    assert config.clustering.hybrid_threshold == 1.1 and config.describer.phrasing == "canonical"
+    assert config.clustering.mode == "hybrid"
+    for bad in ("clustering", "clustering.hybrid_threshold", "=1", ".x=1"):
+        with pytest.raises(ConfigError, match="SECTION.KEY=VALUE"):
+            parse_overrides([bad])

@@ -36,6 +36,9 @@ def _run_options(parser: argparse.ArgumentParser, default_out: str | None) -> No
         "--out", required=default_out is None, default=default_out, help="output directory"
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                        help="override a robot configuration key (repeatable), e.g. "
+                        "clustering.hybrid_threshold=1.1")
 
 
 def _request(args: argparse.Namespace):  # noqa: ANN202
@@ -51,6 +54,7 @@ def _request(args: argparse.Namespace):  # noqa: ANN202
         input_size=args.input_size,
         out=Path(args.out),
         progress=not args.no_progress,
+        overrides=tuple(args.set),
     )
 
 

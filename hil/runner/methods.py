@@ -11,8 +11,12 @@ differently from view to view (the paraphrase problem the paper reports).
 from __future__ import annotations
 
 import json
+import tomllib
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
+
+from robot_runtime.errors import ConfigError
 
 METHODS: dict[str, dict[str, dict[str, Any]]] = {
     "td-sp": {"clustering": {"mode": "hybrid"}},
@@ -44,8 +48,9 @@ def to_toml(sections: dict[str, dict[str, Any]]) -> str:
 
 def robot_config(method: str, robot: int, seed: int, data_dir: Path, camera_url: str,
                  base_url: str, transport: str, query_socket: Path, detector: str,
-                 input_size: int, fps: float) -> str:
-    """The TOML configuration of HIL robot ``robot`` for ``method``."""
+                 input_size: int, fps: float,
+                 overrides: Mapping[str, Mapping[str, Any]] | None = None) -> str:
+    """The TOML configuration of HIL robot ``robot`` for ``method``, then ``overrides``."""
     sections: dict[str, dict[str, Any]] = {
         "robot": {"id": f"r{robot}", "data_dir": data_dir},
         "camera": {"url": camera_url, "fps": fps},
@@ -62,6 +67,26 @@ def robot_config(method: str, robot: int, seed: int, data_dir: Path, camera_url:
         "exploration": {"seed": seed * 1000 + robot},
         "pipeline": {"scheduling": "lockstep"},
     }
-    for section, values in METHODS[method].items():
+    for section, values in [*METHODS[method].items(), *(overrides or {}).items()]:
         sections.setdefault(section, {}).update(values)
     return to_toml(sections)
+
+
+def parse_overrides(assignments: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """``["clustering.hybrid_threshold=1.0", ...]`` -> ``{"clustering": {...}}`` (TOML values).
+
+    Raises:
+        ConfigError: not ``SECTION.KEY=VALUE``, or the value is not a TOML value.
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for assignment in assignments:
+        key, sep, raw = assignment.partition("=")
+        section, dot, name = key.strip().partition(".")
+        if not (sep and dot and section and name and raw.strip()):
+            raise ConfigError(f"--set: expected SECTION.KEY=VALUE, got {assignment!r}")
+        try:
+            value = tomllib.loads(f"v = {raw.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = raw.strip()  # a bare word: a string
+        out.setdefault(section, {})[name] = value
+    return out

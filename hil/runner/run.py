@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hil.runner.methods import METHODS, robot_config
+from hil.runner.methods import METHODS, parse_overrides, robot_config
 from hil.wiring.server import WorldServer
 from hil.world.scenario import Scenario, load_scenario, with_overrides
 from hil.world.simulation import World
@@ -44,6 +44,7 @@ class RunRequest:
     input_size: int = 320
     out: Path = Path("out/run")
     progress: bool = True
+    overrides: tuple[str, ...] = ()  # robot configuration, SECTION.KEY=VALUE
 
 
 @dataclass
@@ -122,7 +123,8 @@ def _start_daemon(request: RunRequest, scenario: Scenario, seed: int, rid: int, 
         base_url=f"pty://{server.pty_path(rid)}",
         transport=f"relay://{server.socket_path}?robot={rid}",
         query_socket=runtime / f"r{rid}.sock", detector=request.detector,
-        input_size=request.input_size, fps=scenario.camera.fps)
+        input_size=request.input_size, fps=scenario.camera.fps,
+        overrides=parse_overrides(request.overrides))
     path = data_dir / "robot.toml"
     path.write_text(config)
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONHASHSEED": "0"}
