@@ -203,7 +203,7 @@ class App:
             query_answers(self.query_server))
 
     def _close_exchange(self) -> None:
-        self.exchange._transport.close()
+        self.exchange.close()
 
     def _pose(self) -> tuple[float, float, float]:
         from firmware_bridge.messages import Odometry

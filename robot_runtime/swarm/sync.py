@@ -161,6 +161,10 @@ class Exchange:
 
     # --- the loop -------------------------------------------------------------------------
 
+    def close(self) -> None:
+        """Close the transport (the daemon's stop step)."""
+        self._transport.close()
+
     def tick(self, now: float, timeout_s: float = 0.0) -> None:
         """Receive and handle messages, announce when due, stream pending chunks.
 
