@@ -63,6 +63,7 @@ class App:
         self.exploration: Any = None
         self.exchange: Any = None
         self.query_server: Any = None
+        self.query_service: Any = None
         self.error: BaseException | None = None
 
     # --- lifecycle ------------------------------------------------------------------------
@@ -187,7 +188,8 @@ class App:
     def _open_query(self) -> None:
         from robot_runtime.daemon.components import build_query_server
 
-        self.query_server = build_query_server(self.config, self.stats, self.identity.embedder)
+        self.query_server, self.query_service = build_query_server(
+            self.config, self.stats, self.identity.embedder)
         self.query_server.start()
 
     def _close_query(self) -> None:
@@ -200,7 +202,7 @@ class App:
         sink = SwarmSink(self.store, self.identity.engine, lambda: self._now(), self.status)
         self.exchange = build_exchange(
             self.config.exchange, self.robot_id, self.data_dir, self.store, sink, self._pose,
-            query_answers(self.query_server))
+            query_answers(self.query_service))
 
     def _close_exchange(self) -> None:
         self.exchange.close()

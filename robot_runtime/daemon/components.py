@@ -52,8 +52,9 @@ def query_socket_path(config: DaemonConfig) -> Path:
 
 
 def build_query_server(config: DaemonConfig, daemon_stats: Callable[[], dict[str, Any]],
-                       embedder: Any = None) -> Any:
-    """The query socket over a read-only connection to the store (never blocks perception)."""
+                       embedder: Any = None) -> tuple[Any, Any]:
+    """The query socket and its methods, over a read-only store connection (never blocks
+    perception). Returns ``(server, service)``; the service also answers swarm queries."""
     from robot_runtime.query.local import local_engine_for
     from robot_runtime.query.server import QueryServer
     from robot_runtime.query.service import QueryService
@@ -66,15 +67,14 @@ def build_query_server(config: DaemonConfig, daemon_stats: Callable[[], dict[str
     service.methods["stats"] = lambda params: {**store_stats(params), "daemon": daemon_stats()}
     server = QueryServer(query_socket_path(config), service, config.query.max_request_bytes,
                          config.query.client_timeout_s, config.query.max_clients)
-    server.service = service  # type: ignore[attr-defined]
-    return server
+    return server, service
 
 
-def query_answers(server: Any) -> Callable[[str, int], list[dict[str, Any]]]:
+def query_answers(service: Any) -> Callable[[str, int], list[dict[str, Any]]]:
     """Answers to a base station's swarm query: the local query method's best hits."""
 
     def answer(text: str, k: int) -> list[dict[str, Any]]:
-        hits = server.service.query({"text": text, "k": k, "thumbnails": True})
+        hits = service.query({"text": text, "k": k, "thumbnails": True})
         return [{"cluster_id": h["cluster_id"], "summary": h["summary"], "score": float(h["score"]),
                  "members": int(h["members"]),
                  "thumbnail": base64.b64decode(h["thumbnail"]["jpeg_base64"])
