@@ -155,7 +155,11 @@ class BaseLink(Protocol):
 
     ``send`` never queues a motion command: while the link is down it returns ``False`` at once.
     The link keeps its own heartbeat flowing, so a busy caller cannot starve the watchdog.
+    ``latest`` holds the newest message of each telemetry type (e.g. the pose the swarm
+    exchange announces), whether or not ``recv`` has drained it.
     """
+
+    latest: dict[type, Telemetry]
 
     def send(self, command: Command) -> bool:
         """Send a command; ``True`` once the base acknowledged (or accepted) it."""

@@ -210,7 +210,7 @@ class App:
     def _pose(self) -> tuple[float, float, float]:
         from firmware_bridge.messages import Odometry
 
-        latest = getattr(self.link, "latest", {}).get(Odometry)
+        latest = self.link.latest.get(Odometry)
         return (latest.x, latest.y, latest.theta) if latest is not None else (0.0, 0.0, 0.0)
 
     # --- loops ----------------------------------------------------------------------------
