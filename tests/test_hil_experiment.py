@@ -162,3 +162,15 @@ def test_configuration_overrides_parse_and_reach_the_robot_config(tmp_path: Path
     for bad in ("clustering", "clustering.hybrid_threshold", "=1", ".x=1"):
         with pytest.raises(ConfigError, match="SECTION.KEY=VALUE"):
             parse_overrides([bad])
+
+
+def test_minutes_compare_as_simulated_duration(tmp_path: Path) -> None:
+    """A run made at the scenario's own length is reused by an explicit equal ``--minutes``."""
+    finished_grid(tmp_path, {("smoke", "td-sp", 0): 0.5}, minutes=None)  # smoke lasts 20 s
+    same = ExperimentGrid(scenarios=("smoke",), methods=("td-sp",), seeds=(0,), out=tmp_path,
+                          minutes=20 / 60, progress=False)
+    assert [m["swarm"]["purity"] for m in run_grid(same).runs] == [0.5]
+    longer = ExperimentGrid(scenarios=("smoke",), methods=("td-sp",), seeds=(0,), out=tmp_path,
+                            minutes=1.0, progress=False)
+    with pytest.raises(ConfigError, match="minutes: made with 0.33"):
+        run_grid(longer)

@@ -10,7 +10,9 @@ Resumable: a run directory that holds a ``metrics.json`` is finished and is read
 evaluation and report are written, so an interrupted grid never leaves a half-written run that
 looks finished. ``request.json`` in each run records the settings that shape its figures; resuming
 with other settings (``--minutes``, ``--detector``, ``--input-size``) is refused rather than
-mixing runs of different lengths in one mean.
+mixing runs of different lengths in one mean. Durations are compared as simulated minutes, an
+unset ``minutes`` standing for the scenario's own duration, so ``--minutes 5`` reuses the
+runs of a 5-minute scenario made without it.
 """
 
 from __future__ import annotations
@@ -96,6 +98,14 @@ def _request_record(grid: ExperimentGrid, scenario: str, method: str, seed: int)
             "detector": grid.detector, "input_size": grid.input_size}
 
 
+def _effective(record: Mapping[str, Any]) -> dict[str, Any]:
+    """``record`` with ``minutes`` resolved: None means the scenario's own duration."""
+    resolved = dict(record)
+    if resolved.get("minutes") is None and "scenario" in resolved:
+        resolved["minutes"] = load_scenario(resolved["scenario"]).duration_s / 60.0
+    return resolved
+
+
 def load_finished(directory: Path, expected: Mapping[str, Any] | None = None) -> dict | None:
     """The ``metrics.json`` of a finished run, or None if the run is not finished.
 
@@ -115,7 +125,8 @@ def load_finished(directory: Path, expected: Mapping[str, Any] | None = None) ->
         return None
     request_path = directory / "request.json"
     if expected is not None and request_path.exists():
-        made = json.loads(request_path.read_text())
+        made = _effective(json.loads(request_path.read_text()))
+        expected = _effective(expected)
         differ = {k: (made.get(k), expected[k]) for k in REQUEST_KEYS
                   if k != "scenario" and made.get(k) != expected[k]}
         if differ:
