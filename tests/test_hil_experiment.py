@@ -174,3 +174,19 @@ def test_minutes_compare_as_simulated_duration(tmp_path: Path) -> None:
                             minutes=1.0, progress=False)
     with pytest.raises(ConfigError, match="minutes: made with 0.33"):
         run_grid(longer)
+
+
+def test_markdown_table_has_one_row_per_cell(tmp_path: Path) -> None:
+    from hil.commands.experiment import summary_table
+
+    finished_grid(tmp_path, CELLS, minutes=0.5)
+    cells = list(CELLS)
+    summary = summarize([load_finished(run_dir(tmp_path, *c)) for c in cells],
+                        [run_dir(tmp_path, *c) for c in cells], tmp_path)
+    lines = summary_table(summary, markdown=True).splitlines()
+    header = [c.strip() for c in lines[0].strip("|").split("|")]
+    assert set(lines[1].replace("|", "").split()) == {"---"}
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in lines[2:]]
+    assert [row[:2] for row in rows] == [["smoke", "td-sp"], ["smoke", "paper"]]
+    assert all(len(row) == len(header) for row in rows)
+    assert rows[1][header.index("purity")] == "0.2 ± 0.17"  # 0.1, 0.1, 0.4

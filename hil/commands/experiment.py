@@ -26,6 +26,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--input-size", type=int, default=320, choices=(320, 480, 640))
     parser.add_argument("--force", action="store_true", help="redo runs that already finished")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    parser.add_argument("--markdown", action="store_true",
+                        help="print the table as a Markdown pipe table (for docs/results.md)")
     parser.set_defaults(func=experiment_command)
 
 
@@ -42,7 +44,7 @@ def experiment_command(args: argparse.Namespace) -> int:
                           input_size=args.input_size, force=args.force,
                           progress=not args.no_progress)
     result = run_grid(grid)
-    print(summary_table(result.summary))
+    print(summary_table(result.summary, markdown=args.markdown))
     for failure in result.failed:
         print(f"FAILED {failure['scenario']} / {failure['method']} / seed {failure['seed']}: "
               f"{failure['error']}")
@@ -73,8 +75,12 @@ def _mean_std(stat: dict[str, Any] | None, scale: float = 1.0, digits: str = ".3
     return f"{mean}±{format(stat['std'] / scale, '.2g' if digits == '.3g' else digits)}"
 
 
-def summary_table(summary: dict[str, Any]) -> str:
-    """One line per (scenario, method): mean±std over seeds (sample std; none for one seed)."""
+def summary_table(summary: dict[str, Any], markdown: bool = False) -> str:
+    """One line per (scenario, method): mean±std over seeds (sample std; none for one seed).
+
+    Aligned columns for a terminal, or with ``markdown`` a pipe table with " ± " between mean
+    and deviation.
+    """
     header = ["scenario", "method", "seeds", *(label for label, _ in TABLE_FIGURES), "rtf",
               "rss MiB"]
     rows = []
@@ -84,6 +90,10 @@ def summary_table(summary: dict[str, Any]) -> str:
                          *(_mean_std(_cell_figure(cell, key)) for _, key in TABLE_FIGURES),
                          _mean_std(cell["realtime_factor"]),
                          _mean_std(cell["peak_rss_total_bytes"], 2**20, ".0f")])
+    if markdown:
+        lines = [header, ["---"] * len(header),
+                 *([cell.replace("±", " ± ") for cell in row] for row in rows)]
+        return "\n".join("| " + " | ".join(line) + " |" for line in lines)
     widths = [max(len(x) for x in col) for col in zip(header, *rows, strict=True)]
     return "\n".join("  ".join(c.rjust(w) for c, w in zip(row, widths, strict=True))
                      for row in [header, *rows])
