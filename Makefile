@@ -76,8 +76,11 @@ lint: install
 # The full grid: the paper's four scenarios and eight-robots, every method of hil/runner/methods.py
 # (the command's default), seeds 0, 1, 2. Resumable: finished runs are kept.
 EXPERIMENT_SCENARIOS := six-people,six-people-nocomm,fifty-people,fifty-people-obstacles,eight-robots
+# Simulated minutes of every run; empty: each scenario's own duration (5 or 15 min).
+EXPERIMENT_MINUTES ?=
 experiments: models
-	$(BIN)/tdsp hil experiment --scenarios $(EXPERIMENT_SCENARIOS) --seeds 3 --out out/experiments
+	$(BIN)/tdsp hil experiment --scenarios $(EXPERIMENT_SCENARIOS) --seeds 3 \
+		$(if $(EXPERIMENT_MINUTES),--minutes $(EXPERIMENT_MINUTES)) --out out/experiments
 
 clean:
 	rm -rf $(VENV) .cache out
