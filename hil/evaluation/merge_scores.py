@@ -188,7 +188,9 @@ def summarize(stores: Sequence[StoreClusters], penalties: Sequence[float],
     sweep = [{"penalty": p, "threshold": t, **{
         f"{g}_{side}": _share([r[side] for _, r in pairs[(g, p)]], t)
         for g in GROUPS for side in ("same", "diff")}} for p in penalties for t in thresholds]
-    return {"counts": counts, "penalty": default,
+    config = stores[0].config if stores else ClusteringConfig()
+    return {"counts": counts, "penalty": default, "join_threshold": config.hybrid_threshold,
+            "consolidate_threshold": config.consolidate_threshold,
             "same_person_clusters": {g: len(pairs[(g, default)]) for g in GROUPS},
             "quantiles": quantiles, "slots": slot_table(pairs[("all", default)], default),
             "sweep": sweep}
@@ -228,13 +230,15 @@ def format_report(figures: Mapping[str, Any]) -> str:
     lines += [f"{c['run']}/{c['robot']:<6} {c['clusters']:>8} {c['remote_only']:>12} "
               f"{c['with_person']:>12}" for c in figures["counts"]]
     counts = figures["same_person_clusters"]
-    lines += ["", "clusters with another cluster of their person (conflict penalty "
-              f"{figures['penalty']}): " + ", ".join(f"{g} {n}" for g, n in counts.items()),
+    lines += ["", f"conflict penalty {figures['penalty']}, join threshold "
+              f"{figures['join_threshold']}, consolidation {figures['consolidate_threshold']}",
+              "clusters with another cluster of their person: "
+              + ", ".join(f"{g} {n}" for g, n in counts.items()),
               "", f"{'group':<16} {'figure':<16} " + " ".join(f"{f'q{q}':>6}" for q in QUANTILES)]
     for group, table in figures["quantiles"].items():
         for key, qs in table.items():
             lines.append(f"{group:<16} {key:<16} " + " ".join(f"{v:+6.2f}" for v in qs))
-    lines += ["", "best same-person pairs of group 'all':",
+    lines += ["", "slots in the best same-person pairs of group 'all' (share: of the agreement):",
               f"{'slot':<14} {'known':>5} {'conflicts':>9} {'mean share':>10}  top conflicts "
               "(cluster/partner mode)"]
     lines += [f"{s['slot']:<14} {s['known']:>5} {s['conflicts']:>9} {s['mean_share']:+10.3f}  "
