@@ -219,6 +219,17 @@ def _quantiles(values: Sequence[float]) -> list[float]:
     return [float(np.percentile(finite, q)) for q in QUANTILES] if finite.size else []
 
 
+def _strict(value: Any) -> Any:
+    """``value`` with NaN (a figure with nothing to measure) as None: strict JSON."""
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _strict(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_strict(v) for v in value]
+    return value
+
+
 def _share(values: Sequence[float], threshold: float) -> float:
     array = np.array(values, dtype=float)
     return float(np.mean(array >= threshold)) if array.size else float("nan")
@@ -280,7 +291,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     print(format_report(figures))
     if args.json is not None:
-        args.json.write_text(json.dumps(figures, indent=1) + "\n")
+        args.json.write_text(json.dumps(_strict(figures), indent=1, allow_nan=False) + "\n")
     return 0
 
 
