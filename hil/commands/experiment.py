@@ -82,14 +82,15 @@ def summary_table(summary: dict[str, Any], markdown: bool = False) -> str:
     and deviation.
     """
     header = ["scenario", "method", "seeds", *(label for label, _ in TABLE_FIGURES), "rtf",
-              "rss MiB"]
+              "peak total RSS MiB", "peak robot RSS MiB"]
     rows = []
     for scenario, methods in summary["results"].items():
         for method, cell in methods.items():
             rows.append([scenario, method, str(len(cell["seeds"])),
                          *(_mean_std(_cell_figure(cell, key)) for _, key in TABLE_FIGURES),
                          _mean_std(cell["realtime_factor"]),
-                         _mean_std(cell["peak_rss_total_bytes"], 2**20, ".0f")])
+                         _mean_std(cell["peak_rss_total_bytes"], 2**20, ".0f"),
+                         _mean_std(cell.get("peak_rss_robot_max_bytes"), 2**20, ".0f")])
     if markdown:
         lines = [header, ["---"] * len(header),
                  *([cell.replace("±", " ± ") for cell in row] for row in rows)]
