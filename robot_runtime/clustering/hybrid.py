@@ -25,6 +25,8 @@ class HybridPolicy:
     name = "hybrid"
     constrained = True
     consolidates = True
+    matches_by_centroid = True
+    text_centroids = True
     summary_debounce_s: float | None = None  # use the summary section's debounce
 
     def __init__(self, config: ClusteringConfig, space: AttributeSpace) -> None:

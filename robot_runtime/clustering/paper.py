@@ -18,28 +18,52 @@ from robot_runtime.config.clustering import ClusteringConfig
 
 
 class PaperPolicy:
-    """Cosine against cluster representatives, one threshold."""
+    """Cosine against cluster representatives, one threshold.
+
+    Subclasses compare with another matrix of the index (:meth:`_vectors`).
+    """
 
     name = "paper"
     constrained = False
     consolidates = False
+    #: A remote cluster is matched by its members' centroid (else by its summary embedding).
+    matches_by_centroid = False
+    #: Centroids live in the summary sentences' space: a cluster without members may use its
+    #: summary embedding as centroid.
+    text_centroids = True
     summary_debounce_s: float | None = 0.0  # regenerate at once
 
     def __init__(self, config: ClusteringConfig) -> None:
         self.threshold = config.threshold
         self.consolidate_threshold = float("inf")
 
+    def _vectors(self, index: ClusterIndex) -> np.ndarray:
+        """``(rows, D)`` the vectors a new track is compared with: the representatives."""
+        return index.representative
+
     def scores(
         self, index: ClusterIndex, rows: np.ndarray, embedding: np.ndarray, attributes: np.ndarray
     ) -> np.ndarray:
-        """``(len(rows),)`` cosine of ``embedding`` ``(D,)`` with each row's representative."""
-        return (index.representative @ embedding)[rows]
+        """``(len(rows),)`` cosine of ``embedding`` ``(D,)`` with each row's vector.
+
+        Args:
+            embedding: ``(D,)`` L2-normalized, of the size of :meth:`_vectors`' rows.
+            attributes: ignored (no attribute slots).
+
+        Raises:
+            ValueError: ``embedding`` is not of that size.
+        """
+        vectors = self._vectors(index)
+        if embedding.shape[0] != vectors.shape[1]:
+            raise ValueError(f"{self.name} embedding of size {embedding.shape[0]}, the clusters' "
+                             f"vectors have {vectors.shape[1]}")
+        return (vectors @ embedding)[rows]
 
     def keeps_track(self, score: float) -> bool:
         """Paper mode trusts the tracker: a track never leaves its cluster."""
         return True
 
     def pairwise(self, index: ClusterIndex, rows: np.ndarray) -> np.ndarray:
-        """``(n, n)`` representative cosine (only used by diagnostics: paper mode never merges)."""
-        reps = index.representative[rows]
-        return reps @ reps.T
+        """``(n, n)`` cosine between the rows' vectors (diagnostics only: never merges)."""
+        vectors = self._vectors(index)[rows]
+        return vectors @ vectors.T

@@ -75,7 +75,7 @@ def centroid_dim_for(
     Raises:
         InputError: visual mode and no visual embedding seen yet to size it.
     """
-    if engine.policy.name != "visual":
+    if engine.policy.text_centroids:
         return None
     if engine._index.centroid_dim:
         return engine._index.centroid_dim
@@ -130,8 +130,7 @@ def _best_local(
     rows = engine._index.live_rows()
     if rows.size == 0:
         return None, None
-    by_centroid = engine.policy.name in ("hybrid", "visual")
-    embedding = remote.centroid() if by_centroid else remote.summary_embedding
+    embedding = remote.centroid() if engine.policy.matches_by_centroid else remote.summary_embedding
     scores = engine.policy.scores(engine._index, rows, embedding, engine.space.encode(remote.votes))
     if engine.policy.constrained:
         banned: set[str] = set()

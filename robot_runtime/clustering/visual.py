@@ -15,44 +15,23 @@ from __future__ import annotations
 import numpy as np
 
 from robot_runtime.clustering.index import ClusterIndex
+from robot_runtime.clustering.paper import PaperPolicy
 from robot_runtime.config.clustering import ClusteringConfig
 
 
-class VisualPolicy:
-    """Cosine against cluster centroids of visual member embeddings, one threshold."""
+class VisualPolicy(PaperPolicy):
+    """Cosine against cluster centroids of visual member embeddings ``(D_c,)``, one threshold."""
 
     name = "visual"
-    constrained = False
-    consolidates = False
+    matches_by_centroid = True
+    text_centroids = False
     #: Summaries never decide membership here, so they use the summary section's debounce.
     summary_debounce_s: float | None = None
 
     def __init__(self, config: ClusteringConfig) -> None:
+        super().__init__(config)
         self.threshold = config.visual_threshold
-        self.consolidate_threshold = float("inf")
 
-    def scores(
-        self, index: ClusterIndex, rows: np.ndarray, embedding: np.ndarray, attributes: np.ndarray
-    ) -> np.ndarray:
-        """``(len(rows),)`` cosine of a visual ``embedding`` ``(D_c,)`` with each row's centroid.
-
-        Args:
-            embedding: ``(D_c,)`` L2-normalized visual embedding (``D_c`` = the index's
-                ``centroid_dim``).
-            attributes: ignored (visual mode has no attribute slots).
-        """
-        if embedding.shape[0] != index.centroid_dim:
-            raise ValueError(
-                f"visual embedding of size {embedding.shape[0]}, the clusters' visual centroids "
-                f"have {index.centroid_dim}"
-            )
-        return (index.centroid @ embedding)[rows]
-
-    def keeps_track(self, score: float) -> bool:
-        """As the paper: a track never leaves its cluster."""
-        return True
-
-    def pairwise(self, index: ClusterIndex, rows: np.ndarray) -> np.ndarray:
-        """``(n, n)`` centroid cosine (diagnostics only: visual mode never merges locally)."""
-        cent = index.centroid[rows]
-        return cent @ cent.T
+    def _vectors(self, index: ClusterIndex) -> np.ndarray:
+        """``(rows, D_c)`` the clusters' visual centroids."""
+        return index.centroid
