@@ -72,7 +72,7 @@ def evaluate_run(result: RunResult) -> dict[str, Any]:
             **figures,
             "bytes_sent": int(result.radio.get("sent_bytes", {}).get(rid, 0)),
             "bytes_received": int(result.radio.get("delivered_bytes", {}).get(rid, 0)),
-            "peak_rss_bytes": int(result.peak_rss.get(rid, 0)),
+            "peak_rss_bytes": int(result.peak_rss.robots.get(rid, 0)),
         }
         rows.append(figures)
         observation_rows.extend({"robot": name, **row} for row in observations)
@@ -85,7 +85,7 @@ def evaluate_run(result: RunResult) -> dict[str, Any]:
         "realtime_factor": round(result.sim_seconds / max(result.wall_seconds, 1e-9), 3),
         "robots": rows,
         "swarm": average_figures(rows),
-        "peak_rss_total_bytes": int(result.peak_rss.get(-1, 0)),
+        "peak_rss_total_bytes": int(result.peak_rss.total),
     }
     write_json(out / "metrics.json", metrics)
     with (out / "observations.jsonl").open("w") as handle:

@@ -56,8 +56,22 @@ class RunResult:
     wall_seconds: float
     robot_ids: list[int]
     out: Path
-    peak_rss: dict[int, int] = field(default_factory=dict)
+    peak_rss: RssPeaks = field(default_factory=lambda: RssPeaks())
     radio: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class RssPeaks:
+    """Peak resident memory [bytes] of each robot's daemon and of their sum, sampled in a run."""
+
+    robots: dict[int, int] = field(default_factory=dict)
+    total: int = 0
+
+    def sample(self, processes: dict[int, subprocess.Popen[bytes]]) -> None:
+        now = {rid: _rss(process.pid) for rid, process in processes.items()}
+        for rid, value in now.items():
+            self.robots[rid] = max(self.robots.get(rid, 0), value)
+        self.total = max(self.total, sum(now.values()))
 
 
 def resolve_scenario(request: RunRequest) -> tuple[Scenario, int, float]:
@@ -84,7 +98,7 @@ def run_hil(request: RunRequest) -> RunResult:
     world = World(scenario, seed=seed)
     socket_path = runtime / "world.sock"
     processes: dict[int, subprocess.Popen[bytes]] = {}
-    peak: dict[int, int] = {}
+    peak = RssPeaks()
     with (out / "gt.jsonl").open("w") as gt_log:
         server = WorldServer(world, socket_path, gt_log, duration,
                              on_round=_progress(request, duration, processes, peak))
@@ -158,7 +172,7 @@ def _rss(pid: int) -> int:
 
 
 def _progress(request: RunRequest, duration: float, processes: dict[int, subprocess.Popen[bytes]],
-              peak: dict[int, int]) -> Any:
+              peak: RssPeaks) -> Any:
     bar = None
     if request.progress:
         from tqdm import tqdm
@@ -166,24 +180,16 @@ def _progress(request: RunRequest, duration: float, processes: dict[int, subproc
         tty = sys.stderr.isatty()  # a log file gets a line every 15 s, a terminal a live bar
         bar = tqdm(total=round(duration, 1), unit="sim s", file=sys.stderr, dynamic_ncols=True,
                    mininterval=0.5 if tty else 15.0)
-    last_refresh = [0.0]
 
     def on_round(server: WorldServer) -> None:
         if server.round % 20 == 0:
-            sample = {rid: _rss(process.pid) for rid, process in processes.items()}
-            for rid, value in sample.items():
-                peak[rid] = max(peak.get(rid, 0), value)
-            peak[-1] = max(peak.get(-1, 0), sum(sample.values()))  # peak of the total
+            peak.sample(processes)
         if bar is not None:
-            bar.n = round(min(server.world.t, duration), 1)
             radio = server.radio.stats
-            now = time.monotonic()
-            if now - last_refresh[0] >= bar.mininterval:
-                last_refresh[0] = now
-                bar.set_postfix_str(f"frames {server.round * len(processes)}, radio "
-                                    f"{sum(radio.delivered_bytes.values()) // 1024} KiB",
-                                    refresh=False)
-                bar.refresh()
+            bar.set_postfix_str(f"frames {server.round * len(processes)}, radio "
+                                f"{sum(radio.delivered_bytes.values()) // 1024} KiB",
+                                refresh=False)
+            bar.update(round(min(server.world.t, duration), 1) - bar.n)  # tqdm throttles output
             if server.world.t >= duration - 1e-9:
                 bar.close()
 

@@ -15,7 +15,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 import onnx
-import onnxruntime as ort
 
 from robot_runtime.config.detector import DetectorConfig
 from robot_runtime.errors import InputError, ModelError
@@ -46,11 +45,6 @@ def load_detection_model(path: Path, input_size: int) -> onnx.ModelProto:
         logger.info("re-shaping %s from %d to %d px input", path.name, size, input_size)
         model = with_input_size(model, input_size)
     return model
-
-
-def make_session(model: onnx.ModelProto | str | Path, threads: int) -> ort.InferenceSession:
-    """A CPU onnxruntime session (see :func:`robot_runtime.perception.sessions.cpu_session`)."""
-    return cpu_session(model, threads)
 
 
 def check_image(image: object) -> np.ndarray:
@@ -123,7 +117,7 @@ class OnnxDetector:
         self.person_class_ids = tuple(person_class_ids)
         self.max_detections = max_detections
         self.max_box_fraction = max_box_fraction
-        self._session = make_session(load_detection_model(self.model_path, input_size), threads)
+        self._session = cpu_session(load_detection_model(self.model_path, input_size), threads)
         model_input = self._session.get_inputs()[0]
         self._input_name = model_input.name
         self._input_dtype = np.float16 if model_input.type == "tensor(float16)" else np.float32
