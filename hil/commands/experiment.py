@@ -66,13 +66,14 @@ def _cell_figure(cell: dict[str, Any], key: str) -> dict[str, Any] | None:
     return cell["swarm"].get(key)
 
 
-def _mean_std(stat: dict[str, Any] | None, scale: float = 1.0, digits: str = ".3g") -> str:
+def _mean_std(stat: dict[str, Any] | None, scale: float = 1.0, digits: str = ".3g",
+              std_digits: str = ".2g") -> str:
     if not stat or stat.get("mean") is None:
         return "-"
     mean = format(stat["mean"] / scale, digits)
     if stat.get("std") is None:
         return mean
-    return f"{mean}±{format(stat['std'] / scale, '.2g' if digits == '.3g' else digits)}"
+    return f"{mean}±{format(stat['std'] / scale, std_digits)}"
 
 
 def summary_table(summary: dict[str, Any], markdown: bool = False) -> str:
@@ -89,8 +90,8 @@ def summary_table(summary: dict[str, Any], markdown: bool = False) -> str:
             rows.append([scenario, method, str(len(cell["seeds"])),
                          *(_mean_std(_cell_figure(cell, key)) for _, key in TABLE_FIGURES),
                          _mean_std(cell["realtime_factor"]),
-                         _mean_std(cell["peak_rss_total_bytes"], 2**20, ".0f"),
-                         _mean_std(cell.get("peak_rss_robot_max_bytes"), 2**20, ".0f")])
+                         _mean_std(cell["peak_rss_total_bytes"], 2**20, ".0f", ".0f"),
+                         _mean_std(cell.get("peak_rss_robot_max_bytes"), 2**20, ".0f", ".0f")])
     if markdown:
         lines = [header, ["---"] * len(header),
                  *([cell.replace("±", " ± ") for cell in row] for row in rows)]
