@@ -4,8 +4,8 @@ The engine holds a bounded in-memory picture of the clusters (vectors in a row-p
 :class:`ClusterIndex`, per-cluster votes/centroid/recent descriptions) and returns every decision
 as records for the store to persist: :class:`Assignment` for one observation or one remote
 cluster, :class:`Update` for a periodic :meth:`ClusterEngine.tick` (debounced summaries and
-consolidation merges). The scoring rule is a policy chosen from ``POLICIES`` by
-``clustering.mode``.
+consolidation merges); both are defined in :mod:`robot_runtime.clustering.state`. The scoring
+rule is a policy (paper, visual or hybrid) chosen by ``clustering.mode``.
 
 Survivor rule for every merge (local consolidation or swarm exchange): the cluster with the
 smaller id absorbs the other, so two robots deciding the same merge agree on its direction.
@@ -16,7 +16,6 @@ from __future__ import annotations
 import logging
 from collections import OrderedDict, deque
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -25,7 +24,14 @@ from robot_runtime.clustering.hybrid import HybridPolicy
 from robot_runtime.clustering.index import ClusterIndex
 from robot_runtime.clustering.paper import PaperPolicy
 from robot_runtime.clustering.similarity import AttributeSpace, add_votes, normalize, votes_of
-from robot_runtime.clustering.state import BoundedSet, ClusterState, TrackKey, TrackRegistry
+from robot_runtime.clustering.state import (
+    Assignment,
+    BoundedSet,
+    ClusterState,
+    TrackKey,
+    TrackRegistry,
+    Update,
+)
 from robot_runtime.clustering.visual import VisualPolicy
 from robot_runtime.config.clustering import ClusteringConfig
 from robot_runtime.errors import InputError
@@ -33,6 +39,8 @@ from robot_runtime.ports import Summarizer
 from robot_runtime.types import ClusterRecord, Description, MergeRecord, Observation
 
 logger = logging.getLogger(__name__)
+
+__all__ = ["Assignment", "ClusterEngine", "Update"]
 
 Embed = Callable[[list[str]], np.ndarray]
 
@@ -42,31 +50,6 @@ SEEN_OBSERVATIONS = 20_000
 ALIASES = 20_000
 #: Summaries regenerated per tick at most (bounds a tick's time with an LLM summarizer).
 SUMMARIES_PER_TICK = 32
-
-
-@dataclass(frozen=True, slots=True)
-class Assignment:
-    """Where one observation (or remote cluster) went, and the records to persist.
-
-    ``reason``: ``"track"`` (its track's cluster), ``"matched"`` (best cluster above threshold),
-    ``"new"``, ``"duplicate"`` (already seen: nothing changed, ``cluster_id`` is where it went,
-    ``""`` if no longer known), ``"known"`` (remote cluster already held).
-    """
-
-    cluster_id: str
-    created: bool
-    reason: str
-    score: float | None
-    changed: tuple[ClusterRecord, ...]
-    merges: tuple[MergeRecord, ...] = ()
-
-
-@dataclass(frozen=True, slots=True)
-class Update:
-    """Records changed by a periodic pass (refreshed summaries, consolidation merges)."""
-
-    changed: tuple[ClusterRecord, ...] = ()
-    merges: tuple[MergeRecord, ...] = ()
 
 
 def _description(obs: Observation) -> Description:

@@ -15,12 +15,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from robot_runtime.clustering.similarity import add_votes, normalize
-from robot_runtime.clustering.state import ClusterState, TrackKey
+from robot_runtime.clustering.state import Assignment, ClusterState, TrackKey, Update
 from robot_runtime.errors import InputError
 from robot_runtime.types import ClusterRecord, Description, MergeRecord, Observation
 
 if TYPE_CHECKING:
-    from robot_runtime.clustering.engine import Assignment, ClusterEngine, Update
+    from robot_runtime.clustering.engine import ClusterEngine
 
 logger = logging.getLogger(__name__)
 
@@ -149,8 +149,6 @@ def fold_remote(
     engine: ClusterEngine, cluster: ClusterRecord, members: Sequence[Observation], now: float
 ) -> Assignment:
     """See :meth:`ClusterEngine.merge_remote`."""
-    from robot_runtime.clustering.engine import Assignment
-
     known = engine.resolve(cluster.cluster_id)
     if known in engine._clusters:
         state = engine._clusters[known]
@@ -195,8 +193,6 @@ def fold_remote(
 
 def apply_remote_merge(engine: ClusterEngine, merge: MergeRecord, now: float) -> Update:
     """See :meth:`ClusterEngine.apply_merge`."""
-    from robot_runtime.clustering.engine import Update
-
     absorbed_root, into_root = engine.resolve(merge.absorbed), engine.resolve(merge.into)
     if absorbed_root == into_root:
         return Update()

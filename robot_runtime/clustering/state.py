@@ -1,4 +1,5 @@
-"""In-memory cluster state and the track registry of the clustering engine (pure, bounded).
+"""In-memory cluster state and the track registry of the clustering engine (pure, bounded), and
+the decisions it returns (:class:`Assignment`, :class:`Update`).
 
 Bounds: each cluster keeps at most ``recent`` member descriptions (for its summary); the track
 registry keeps at most ``max_tracks`` tracks (least recently seen dropped) with at most
@@ -13,9 +14,34 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from robot_runtime.clustering.similarity import Votes, merge_votes, normalize
-from robot_runtime.types import ClusterRecord, Description
+from robot_runtime.types import ClusterRecord, Description, MergeRecord
 
 TrackKey = tuple[str, int]  # (origin robot, track id)
+
+
+@dataclass(frozen=True, slots=True)
+class Assignment:
+    """Where one observation (or remote cluster) went, and the records to persist.
+
+    ``reason``: ``"track"`` (its track's cluster), ``"matched"`` (best cluster above threshold),
+    ``"new"``, ``"duplicate"`` (already seen: nothing changed, ``cluster_id`` is where it went,
+    ``""`` if no longer known), ``"known"`` (remote cluster already held).
+    """
+
+    cluster_id: str
+    created: bool
+    reason: str
+    score: float | None
+    changed: tuple[ClusterRecord, ...]
+    merges: tuple[MergeRecord, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class Update:
+    """Records changed by a periodic pass (refreshed summaries, consolidation merges)."""
+
+    changed: tuple[ClusterRecord, ...] = ()
+    merges: tuple[MergeRecord, ...] = ()
 
 
 @dataclass(slots=True)
