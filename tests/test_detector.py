@@ -14,13 +14,15 @@ from onnx import TensorProto, helper, numpy_helper
 from robot_runtime.cli import main
 from robot_runtime.config.detector import DetectorConfig
 from robot_runtime.errors import InputError, ModelError
-from robot_runtime.perception import models
-from robot_runtime.perception.detector import OnnxDetector, check_image, read_image
+from robot_runtime.perception import models, yolo
+from robot_runtime.perception.detector import MAX_SESSIONS, OnnxDetector, check_image, read_image
 from robot_runtime.perception.yolo_graph import (
     anchor_grid,
     head_prefix,
+    static_input_shape,
     static_input_size,
     to_float32,
+    with_input_shape,
     with_input_size,
 )
 
@@ -66,7 +68,7 @@ def test_finds_people_on_real_frames(detector640: OnnxDetector, frames) -> None:
 def test_packaged_head_is_the_anchor_grid_we_recompute(source_model) -> None:
     assert head_prefix(source_model) == "/model.22/" and static_input_size(source_model) == 640
     constants = {i.name: numpy_helper.to_array(i) for i in source_model.graph.initializer}
-    anchors, strides = anchor_grid(640, (8, 16, 32))
+    anchors, strides = anchor_grid(640, 640, (8, 16, 32))
     assert any(v.shape == anchors.shape and np.array_equal(v, anchors) for v in constants.values())
     assert any(v.shape == strides.shape and np.array_equal(v, strides) for v in constants.values())
     same = with_input_size(source_model, 640)
@@ -81,14 +83,46 @@ def test_smaller_input_sizes_find_the_same_people(source_model, detector640, fra
         big = detector640.detect(frame)
         small = detector480.detect(frame)
         assert small, "480 px input found nobody"
-        from robot_runtime.perception.yolo import match_detections
+        assert yolo.match_detections(small, big, 0.5) >= 0.6 * len(small)
 
-        assert match_detections(small, big, 0.5) >= 0.6 * len(small)
+
+def test_a_rectangular_input_decodes_like_the_square(source_model, tmp_path: Path, frames
+                                                     ) -> None:
+    """A 4:3 frame at 480 is a 480x384 input: same scale, so the same people at the same boxes."""
+    rect = with_input_shape(source_model, 384, 480)
+    assert static_input_shape(rect) == (384, 480)
+    path = tmp_path / "square.onnx"
+    onnx.save(with_input_size(source_model, 480), str(path))
+    detector = OnnxDetector(path, 480, frame_size=(768, 576))
+    assert list(detector._sessions) == [(384, 480)]
+    for frame in frames:
+        assert frame.shape[:2] == (576, 768)  # vtest.avi is 4:3
+        tensor, geometry = detector.preprocess(frame)
+        assert tensor.shape == (1, 3, 384, 480) and geometry.top == 12
+        square, square_geometry = detector.preprocess(frame, (480, 480))
+        assert square_geometry.top == 60 and square_geometry.scale == geometry.scale
+        found = detector.detect(frame)
+        output = detector._session((480, 480)).run(square)
+        reference = yolo.postprocess(output, square_geometry, (0, 1), 0.25, 0.6, 100, 0.8)
+        assert len(found) >= 3 and len(reference) >= 3
+        assert yolo.match_detections(found, reference, 0.7) >= min(len(found), len(reference)) - 1
+
+
+def test_sessions_are_kept_for_a_bounded_number_of_shapes(tmp_path: Path, source_model) -> None:
+    path = tmp_path / "model.onnx"
+    onnx.save(with_input_size(source_model, 320), str(path))
+    detector = OnnxDetector(path, 320, frame_size=(320, 320))
+    for width, height in ((640, 480), (480, 640), (640, 360), (640, 200), (640, 480)):
+        detector.detect(np.zeros((height, width, 3), np.uint8))
+    assert len(detector._sessions) == MAX_SESSIONS
+    assert list(detector._sessions)[-1] == (256, 320)
 
 
 def test_input_size_must_fit_the_strides(source_model) -> None:
     with pytest.raises(ModelError, match="multiple of 32"):
         with_input_size(source_model, 336)
+    with pytest.raises(ModelError, match="multiple of 32, got 200"):
+        with_input_shape(source_model, 200, 320)
 
 
 def half_precision(model: onnx.ModelProto) -> onnx.ModelProto:

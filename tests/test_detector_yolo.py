@@ -28,6 +28,27 @@ def test_letterbox_geometry(height, width, size, scale, new_hw, top_left) -> Non
     assert geometry.top + geometry.new_height <= size and geometry.left + geometry.new_width <= size
 
 
+@pytest.mark.parametrize(
+    ("height", "width", "size", "shape"),
+    [
+        (480, 640, 320, (256, 320)),   # 4:3 camera: 240 rows padded to 256
+        (480, 640, 480, (384, 480)),
+        (480, 640, 640, (480, 640)),   # already multiples of 32
+        (640, 480, 320, (320, 256)),   # portrait
+        (360, 640, 320, (192, 320)),   # 16:9: 180 rows padded to 192
+        (500, 500, 320, (320, 320)),
+        (10, 640, 320, (32, 320)),     # at least one stride
+    ],
+)
+def test_input_shape_is_the_smallest_stride_multiple(height, width, size, shape) -> None:
+    assert yolo.input_shape(height, width, size) == shape
+    geometry = yolo.letterbox_geometry(height, width, size, shape)
+    assert (geometry.input_height, geometry.input_width) == shape
+    assert geometry.top + geometry.new_height <= shape[0]
+    assert geometry.left + geometry.new_width <= shape[1]
+    assert geometry.scale == yolo.letterbox_geometry(height, width, size).scale
+
+
 def test_to_image_inverts_the_letterbox_and_clips() -> None:
     geometry = yolo.letterbox_geometry(576, 768, 640)
     image_boxes = np.array([[100.0, 50.0, 300.0, 400.0]])

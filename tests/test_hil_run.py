@@ -60,7 +60,7 @@ def scenario_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def grid(scenario_file: Path, tmp_path_factory: pytest.TempPathFactory) -> GridResult:
     out = tmp_path_factory.mktemp("grid")
     return run_grid(ExperimentGrid(scenarios=(str(scenario_file),), methods=("td-sp",),
-                                   seeds=(0,), out=out, minutes=MINUTES, detector="fp32",
+                                   seeds=(0,), out=out, minutes=MINUTES,
                                    progress=False))
 
 
@@ -76,7 +76,7 @@ def rerun(scenario_file: Path, tmp_path_factory: pytest.TempPathFactory) -> Path
     out = tmp_path_factory.mktemp("rerun")
     done = subprocess.run(
         [sys.executable, "-m", "robot_runtime.cli", "hil", "run", str(scenario_file),
-         "--seed", "0", "--minutes", str(MINUTES), "--detector", "fp32", "--out", str(out),
+         "--seed", "0", "--minutes", str(MINUTES), "--out", str(out),
          "--no-progress"], capture_output=True, text=True, timeout=280, check=False)
     assert done.returncode == 0, done.stderr[-2000:]
     return out
@@ -146,7 +146,7 @@ def test_finished_run_is_reused(grid: GridResult, scenario_file: Path) -> None:
     metrics_path = grid.run_dirs[0] / "metrics.json"
     stamp = metrics_path.stat().st_mtime_ns
     again = run_grid(ExperimentGrid(scenarios=(str(scenario_file),), methods=("td-sp",),
-                                    seeds=(0,), out=out, minutes=MINUTES, detector="fp32",
+                                    seeds=(0,), out=out, minutes=MINUTES,
                                     progress=False))
     assert again.runs == grid.runs and metrics_path.stat().st_mtime_ns == stamp
 

@@ -10,6 +10,7 @@ from typing import Any
 def register(subparsers: argparse._SubParsersAction) -> None:
     from hil.runner.experiment import DEFAULT_SEEDS, GRID_SCENARIOS
     from hil.runner.methods import METHODS
+    from robot_runtime.config.detector import DEFAULT_INPUT_SIZE, DEFAULT_MODEL
 
     parser = subparsers.add_parser(
         "experiment", help="run a grid of scenarios x methods x seeds; summary.json and report")
@@ -22,8 +23,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", required=True, help="grid directory (SCENARIO/METHOD/seed-S/)")
     parser.add_argument("--minutes", type=float,
                         help="simulated duration of every run (default: each scenario's)")
-    parser.add_argument("--detector", default="int8", help="int8 (prepared), fp32 or a model path")
-    parser.add_argument("--input-size", type=int, default=320, choices=(320, 480, 640))
+    parser.add_argument("--detector", default=DEFAULT_MODEL,
+                        help="int8 (prepared), fp32 or a model path (default: the daemon's)")
+    parser.add_argument("--input-size", type=int, default=DEFAULT_INPUT_SIZE,
+                        choices=(320, 480, 640), help="detector input [px] (default: the daemon's)")
     parser.add_argument("--force", action="store_true", help="redo runs that already finished")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument("--markdown", action="store_true",

@@ -23,6 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _run_options(parser: argparse.ArgumentParser, default_out: str | None) -> None:
     from hil.runner.methods import METHODS
+    from robot_runtime.config.detector import DEFAULT_INPUT_SIZE, DEFAULT_MODEL
 
     parser.add_argument("--method", default="td-sp", choices=sorted(METHODS))
     parser.add_argument("--seed", type=int, help="world seed (default: the scenario's)")
@@ -30,8 +31,10 @@ def _run_options(parser: argparse.ArgumentParser, default_out: str | None) -> No
         "--minutes", type=float, help="simulated duration (default: the scenario's)"
     )
     parser.add_argument("--robots", type=int, help="number of robots (default: the scenario's)")
-    parser.add_argument("--detector", default="int8", help="int8 (prepared), fp32 or a model path")
-    parser.add_argument("--input-size", type=int, default=320, choices=(320, 480, 640))
+    parser.add_argument("--detector", default=DEFAULT_MODEL,
+                        help="int8 (prepared), fp32 or a model path (default: the daemon's)")
+    parser.add_argument("--input-size", type=int, default=DEFAULT_INPUT_SIZE,
+                        choices=(320, 480, 640), help="detector input [px] (default: the daemon's)")
     parser.add_argument(
         "--out", required=default_out is None, default=default_out, help="output directory"
     )

@@ -28,6 +28,7 @@ from typing import Any
 
 from hil.runner.methods import METHODS
 from hil.world.scenario import load_scenario
+from robot_runtime.config.detector import DEFAULT_INPUT_SIZE, DEFAULT_MODEL
 from robot_runtime.errors import ConfigError, TdspError
 
 logger = logging.getLogger(__name__)
@@ -56,8 +57,8 @@ class ExperimentGrid:
     seeds: tuple[int, ...]
     out: Path
     minutes: float | None = None
-    detector: str = "int8"
-    input_size: int = 320
+    detector: str = DEFAULT_MODEL
+    input_size: int = DEFAULT_INPUT_SIZE
     force: bool = False
     progress: bool = True
 

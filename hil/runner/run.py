@@ -26,6 +26,7 @@ from hil.runner.methods import METHODS, parse_overrides, robot_config
 from hil.wiring.server import WorldServer
 from hil.world.scenario import Scenario, load_scenario, with_overrides
 from hil.world.simulation import World
+from robot_runtime.config.detector import DEFAULT_INPUT_SIZE, DEFAULT_MODEL
 from robot_runtime.errors import ConfigError, LinkError
 
 logger = logging.getLogger(__name__)
@@ -40,8 +41,8 @@ class RunRequest:
     seed: int | None = None
     minutes: float | None = None
     robots: int | None = None
-    detector: str = "int8"
-    input_size: int = 320
+    detector: str = DEFAULT_MODEL
+    input_size: int = DEFAULT_INPUT_SIZE
     out: Path = Path("out/run")
     progress: bool = True
     overrides: tuple[str, ...] = ()  # robot configuration, SECTION.KEY=VALUE

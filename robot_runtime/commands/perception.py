@@ -32,21 +32,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     group = subparsers.add_parser("models", help="prepare and list detector models")
     actions = group.add_subparsers(dest="models_command", metavar="ACTION", required=True)
     prepare = actions.add_parser("prepare", help="build, verify and cache the int8 detectors")
-    prepare.add_argument("--calibration", help="directory of frames (e.g. from `tdsp hil "
-                         "render`) or a video file; default $TDSP_CALIBRATION, else "
-                         "$TDSP_TESTDATA/vtest.avi")
+    prepare.add_argument("--calibration", action="append",
+                         help="directory of frames (e.g. from `tdsp hil render`) or a video "
+                         "file; repeat to mix sources (rendered and real frames); default "
+                         "$TDSP_CALIBRATION, else $TDSP_TESTDATA/vtest.avi")
     prepare.add_argument("--sizes", default="320,480,640", help="input sides [px], comma separated")
     prepare.add_argument("--frames", type=int, default=160,
-                         help="frames read from the calibration source (1 in 4 held out)")
-    prepare.add_argument("--min-agreement", type=float, default=0.95,
-                         help="fail below this recall against float32 (IoU >= 0.5)")
-    prepare.add_argument("--min-precision", type=float, default=0.8,
-                         help="fail below this precision against float32")
+                         help="frames read from each calibration source (1 in 4 held out)")
+    prepare.add_argument("--min-agreement", type=float, default=None,
+                         help="fail below this recall against float32 (IoU >= 0.5; default 0.95)")
+    prepare.add_argument("--min-precision", type=float, default=None,
+                         help="fail below this precision against float32 (default 0.8)")
     prepare.add_argument("--source", help="ONNX export to quantize (default: packaged YOLOv8s)")
     prepare.add_argument("--out", help="models directory (default $TDSP_MODELS_DIR or the "
                          "user's data directory)")
-    prepare.add_argument("--score-margin", type=float, default=0.05, help="score band under "
-                         "the threshold within which a match still counts (0: strict)")
+    prepare.add_argument("--score-margin", type=float, default=None,
+                         help="score band under the threshold within which a match still counts "
+                         "(default 0.05; 0: strict)")
     prepare.add_argument("--threads", type=int, default=1, help="threads for verification")
     prepare.set_defaults(func=run_prepare)
     listing = actions.add_parser("list", help="show packaged and prepared models")
@@ -92,14 +94,14 @@ def run_detect(args: argparse.Namespace) -> int:
     return 1 if any("error" in r for r in results) else 0
 
 
-def _calibration_source(value: str | None) -> Path:
-    if value:
-        return Path(value)
+def _calibration_sources(values: list[str] | None) -> list[Path]:
+    if values:
+        return [Path(value) for value in values]
     if os.environ.get(CALIBRATION_ENV):
-        return Path(os.environ[CALIBRATION_ENV])
+        return [Path(os.environ[CALIBRATION_ENV])]
     testdata = os.environ.get("TDSP_TESTDATA")
     if testdata and (Path(testdata) / "vtest.avi").exists():
-        return Path(testdata) / "vtest.avi"
+        return [Path(testdata) / "vtest.avi"]
     raise ConfigError("no calibration frames: pass --calibration DIR (rendered frames, e.g. "
                       f"`tdsp hil render`) or a video file, or set ${CALIBRATION_ENV}")
 
@@ -120,17 +122,20 @@ def run_prepare(args: argparse.Namespace) -> int:
 
     sizes = _sizes(args.sizes)
     source = Path(args.source) if args.source else models.packaged_model(models.DEFAULT_DETECTOR)
-    calibration = _calibration_source(args.calibration)
+    sources = _calibration_sources(args.calibration)
     out_dir = Path(args.out) if args.out else models.user_models_dir()
-    frames = quantize.read_frames(calibration, args.frames)
-    print(f"calibrating on {len(frames)} frames of {calibration}", file=sys.stderr)
+    frames = [frame for source in sources for frame in quantize.read_frames(source, args.frames)]
+    print(f"calibrating on {len(frames)} frames of {', '.join(map(str, sources))}",
+          file=sys.stderr)
+    gate = {name: value for name, value in (("min_agreement", args.min_agreement),
+                                            ("min_precision", args.min_precision),
+                                            ("score_margin", args.score_margin))
+            if value is not None}  # unset: quantize.MIN_AGREEMENT, MIN_PRECISION, SCORE_MARGIN
     failures = []
     for size in sizes:
         try:
-            entry = quantize.prepare_int8(source, size, frames, out_dir,
-                                          min_agreement=args.min_agreement, threads=args.threads,
-                                          score_margin=args.score_margin,
-                                          min_precision=args.min_precision)
+            entry = quantize.prepare_int8(source, size, frames, out_dir, threads=args.threads,
+                                          **gate)
         except quantize.QuantizationError as error:
             failures.append(str(error))
             print(f"FAILED {size} px: {error}", file=sys.stderr)

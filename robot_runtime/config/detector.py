@@ -4,12 +4,15 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from robot_runtime.config.base import Section
 
 
 class DetectorConfig(Section):
+    """The default (``model`` int8 at ``input_size``) is what `tdsp detect`, `make demo` and the
+    HIL run; :data:`DEFAULT_MODEL` / :data:`DEFAULT_INPUT_SIZE` name it for other modules."""
+
     model: str = Field(
         "int8",
         min_length=1,
@@ -17,7 +20,12 @@ class DetectorConfig(Section):
         "ultralytics YOLOv8/11 ONNX export",
     )
     input_size: Literal[320, 480, 640] = Field(
-        320, description="Letterboxed input side [px] (int8 at 320: ~17 ms on one core)"
+        320, description="Long side of the letterboxed input [px]; the short side is padded to "
+        "a multiple of 32 (a 640x480 frame at 480 is a 480x384 input)"
+    )
+    frame_size: tuple[int, int] = Field(
+        (640, 480), description="(width, height) of the camera's frames [px]: the detector is "
+        "built and warmed up for them before READY (other sizes build on first sight)"
     )
     threads: int = Field(1, ge=1, le=16, description="onnxruntime intra-op threads")
     score_threshold: float = Field(
@@ -33,3 +41,15 @@ class DetectorConfig(Section):
         description="Boxes covering more of the frame area than this are dropped [fraction]: "
         "the packaged model emits a whole-frame 'Fall' box on unscaled 640x480 frames",
     )
+
+    @field_validator("frame_size")
+    @classmethod
+    def _positive_frame(cls, size: tuple[int, int]) -> tuple[int, int]:
+        if not all(16 <= side <= 8192 for side in size):
+            raise ValueError("each side must be 16..8192 px")
+        return size
+
+
+#: The default detector, as the HIL and the command line take it.
+DEFAULT_MODEL: str = DetectorConfig.model_fields["model"].default
+DEFAULT_INPUT_SIZE: int = DetectorConfig.model_fields["input_size"].default

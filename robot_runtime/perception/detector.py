@@ -1,34 +1,41 @@
 """The ONNX person detector: an onnxruntime adapter implementing the ``Detector`` port.
 
 Runs any ultralytics YOLOv8/YOLO11 detection export (``[1, 4+nc, N]`` output; float32 or
-float16 input, read from the session). A static export whose input side differs from
-``input_size`` is re-shaped in memory (:func:`robot_runtime.perception.yolo_graph.with_input_size`).
+float16 input, read from the session). A static export whose input shape differs from the one
+an image needs is re-shaped in memory
+(:func:`robot_runtime.perception.yolo_graph.with_input_shape`).
 The math (letterbox geometry, decode, NMS) lives in the pure :mod:`robot_runtime.perception.yolo`.
 """
 
 from __future__ import annotations
 
 import logging
+from collections import OrderedDict
 from collections.abc import Sequence
 from pathlib import Path
 
 import cv2
 import numpy as np
 import onnx
+import onnxruntime as ort
 
 from robot_runtime.config.detector import DetectorConfig
 from robot_runtime.errors import InputError, ModelError
 from robot_runtime.perception import yolo
 from robot_runtime.perception.models import resolve_detector_model
 from robot_runtime.perception.sessions import cpu_session
-from robot_runtime.perception.yolo_graph import static_input_size, with_input_size
+from robot_runtime.perception.yolo_graph import static_input_shape, with_input_shape
 from robot_runtime.types import Detection
 
 logger = logging.getLogger(__name__)
 
+#: Input shapes whose sessions are kept (a camera needs one; `tdsp detect` on mixed files more).
+MAX_SESSIONS = 3
 
-def load_detection_model(path: Path, input_size: int) -> onnx.ModelProto:
-    """Read an ultralytics export, re-shaped to ``input_size`` if it is static at another side.
+
+def load_detection_model(path: Path, shape: tuple[int, int]) -> onnx.ModelProto:
+    """Read an ultralytics export, re-shaped to ``shape`` (height, width) [px] if it is static
+    at another one; a dynamic export is returned as it is.
 
     Raises:
         ModelError: unreadable file, not a single ``(1, 3, H, W)`` image input, or a static
@@ -40,10 +47,11 @@ def load_detection_model(path: Path, input_size: int) -> onnx.ModelProto:
         raise ModelError(f"{path}: not a readable ONNX model: {error}") from None
     if len(model.graph.input) != 1:
         raise ModelError(f"{path}: expected one image input, got {len(model.graph.input)}")
-    size = static_input_size(model)
-    if size is not None and size != input_size:
-        logger.info("re-shaping %s from %d to %d px input", path.name, size, input_size)
-        model = with_input_size(model, input_size)
+    static = static_input_shape(model)
+    if static is not None and static != shape:
+        logger.info("re-shaping %s from %dx%d to %dx%d px input", path.name, static[1],
+                    static[0], shape[1], shape[0])
+        model = with_input_shape(model, *shape)
     return model
 
 
@@ -80,7 +88,13 @@ def read_image(path: str | Path) -> np.ndarray:
 
 
 class OnnxDetector:
-    """People in BGR images, with an ultralytics ONNX model on onnxruntime."""
+    """People in BGR images, with an ultralytics ONNX model on onnxruntime.
+
+    Images are letterboxed to a rectangle (ultralytics' rectangular inference): the long side
+    scaled to ``input_size``, the short side padded to a multiple of 32, so a 4:3 camera frame
+    costs 20 % less than the square. A static export is re-shaped for each input shape met; the
+    sessions of the last :data:`MAX_SESSIONS` shapes are kept.
+    """
 
     def __init__(
         self,
@@ -93,18 +107,21 @@ class OnnxDetector:
         person_class_ids: Sequence[int] = (0, 1),
         max_detections: int = 100,
         max_box_fraction: float = 0.8,
+        frame_size: tuple[int, int] = (640, 480),
     ) -> None:
-        """Load and warm up the model (one inference on a grey frame).
+        """Load the model and warm it up (one inference on a grey frame of ``frame_size``).
 
         Args:
             model_path: ultralytics detection export (.onnx).
-            input_size: letterboxed square input side [px], a multiple of 32.
+            input_size: long side of the letterboxed input [px], a multiple of 32.
             threads: onnxruntime intra-op threads.
             score_threshold: minimum person score kept, before NMS.
             nms_iou: IoU above which NMS suppresses the weaker box.
             person_class_ids: class ids that count as people.
             max_detections: detections kept per image.
             max_box_fraction: boxes covering more of the image area than this are dropped.
+            frame_size: ``(width, height)`` [px] of the frames expected (the camera's): their
+                session is built before the first frame.
 
         Raises:
             ModelError: the file cannot be loaded or its output is not ``(1, 4+nc, N)`` with
@@ -117,14 +134,10 @@ class OnnxDetector:
         self.person_class_ids = tuple(person_class_ids)
         self.max_detections = max_detections
         self.max_box_fraction = max_box_fraction
-        self._session = cpu_session(load_detection_model(self.model_path, input_size), threads)
-        model_input = self._session.get_inputs()[0]
-        self._input_name = model_input.name
-        self._input_dtype = np.float16 if model_input.type == "tensor(float16)" else np.float32
-        if model_input.type not in ("tensor(float)", "tensor(float16)"):
-            raise ModelError(f"{self.model_path}: expected a float image input, "
-                             f"got {model_input.type}")
-        self._warm_up()
+        self._threads = threads
+        self._sessions: OrderedDict[tuple[int, int], _Session] = OrderedDict()
+        width, height = frame_size
+        self._warm_up(np.full((height, width, 3), yolo.PAD_VALUE, np.uint8))
 
     @classmethod
     def from_config(cls, config: DetectorConfig) -> OnnxDetector:
@@ -138,43 +151,54 @@ class OnnxDetector:
             person_class_ids=config.person_class_ids,
             max_detections=config.max_detections,
             max_box_fraction=config.max_box_fraction,
+            frame_size=config.frame_size,
         )
 
-    def _warm_up(self) -> None:
-        grey = np.full((self.input_size, self.input_size, 3), yolo.PAD_VALUE, np.uint8)
-        tensor, _ = self.preprocess(grey)
-        output = self._infer(tensor)
+    def _warm_up(self, image: np.ndarray) -> None:
+        output, _ = self.raw_output(image)
         try:
             yolo.check_output_layout(output, self.person_class_ids)
         except ModelError as error:
             raise ModelError(f"{self.model_path}: {error}") from None
 
-    def preprocess(self, image: np.ndarray) -> tuple[np.ndarray, yolo.Letterbox]:
-        """Letterbox a BGR image to the ``(1, 3, S, S)`` RGB input in ``[0, 1]``."""
+    def _session(self, shape: tuple[int, int]) -> _Session:
+        """The session for an input ``(height, width)``, built (and the oldest dropped) if new."""
+        session = self._sessions.get(shape)
+        if session is not None:
+            self._sessions.move_to_end(shape)
+            return session
+        session = _Session(cpu_session(load_detection_model(self.model_path, shape),
+                                       self._threads), self.model_path)
+        self._sessions[shape] = session
+        while len(self._sessions) > MAX_SESSIONS:
+            self._sessions.popitem(last=False)
+        return session
+
+    def preprocess(self, image: np.ndarray, shape: tuple[int, int] | None = None
+                   ) -> tuple[np.ndarray, yolo.Letterbox]:
+        """Letterbox a BGR image to the ``(1, 3, H, W)`` RGB input in ``[0, 1]``.
+
+        Args:
+            shape: input ``(height, width)`` [px]; default the image's rectangle
+                (:func:`robot_runtime.perception.yolo.input_shape`).
+        """
         image = check_image(image)
-        geometry = yolo.letterbox_geometry(image.shape[0], image.shape[1], self.input_size)
+        shape = shape or yolo.input_shape(image.shape[0], image.shape[1], self.input_size)
+        geometry = yolo.letterbox_geometry(image.shape[0], image.shape[1], self.input_size, shape)
         if (geometry.new_height, geometry.new_width) != image.shape[:2]:
             image = cv2.resize(image, (geometry.new_width, geometry.new_height),
                                interpolation=cv2.INTER_LINEAR)
-        size = self.input_size
-        canvas = np.full((size, size, 3), yolo.PAD_VALUE, dtype=np.uint8)
+        canvas = np.full((*shape, 3), yolo.PAD_VALUE, dtype=np.uint8)
         canvas[geometry.top:geometry.top + geometry.new_height,
                geometry.left:geometry.left + geometry.new_width] = image
         chw = canvas[:, :, ::-1].transpose(2, 0, 1)[None]
-        tensor = np.multiply(chw, 1.0 / 255.0, dtype=self._input_dtype)
+        tensor = np.multiply(chw, 1.0 / 255.0, dtype=self._session(shape).input_dtype)
         return np.ascontiguousarray(tensor), geometry
-
-    def _infer(self, tensor: np.ndarray) -> np.ndarray:
-        try:
-            output = self._session.run(None, {self._input_name: tensor})[0]
-        except Exception as error:  # onnxruntime's own exception types
-            raise ModelError(f"{self.model_path}: inference failed: {error}") from None
-        return np.asarray(output, dtype=np.float32)
 
     def raw_output(self, image: np.ndarray) -> tuple[np.ndarray, yolo.Letterbox]:
         """The model's ``(1, 4+nc, N)`` output for an image, and the letterbox used."""
         tensor, geometry = self.preprocess(image)
-        return self._infer(tensor), geometry
+        return self._session((geometry.input_height, geometry.input_width)).run(tensor), geometry
 
     def detect(self, image: np.ndarray) -> list[Detection]:
         """People in a BGR image, boxes in its pixels, best score first.
@@ -185,3 +209,24 @@ class OnnxDetector:
         output, geometry = self.raw_output(image)
         return yolo.postprocess(output, geometry, self.person_class_ids, self.score_threshold,
                                 self.nms_iou, self.max_detections, self.max_box_fraction)
+
+
+class _Session:
+    """One onnxruntime session of the detector (one input shape) and its input's name, type."""
+
+    def __init__(self, session: ort.InferenceSession, model_path: Path) -> None:
+        self._session = session
+        self._model_path = model_path
+        model_input = session.get_inputs()[0]
+        if model_input.type not in ("tensor(float)", "tensor(float16)"):
+            raise ModelError(f"{model_path}: expected a float image input, "
+                             f"got {model_input.type}")
+        self.input_name: str = model_input.name
+        self.input_dtype = np.float16 if model_input.type == "tensor(float16)" else np.float32
+
+    def run(self, tensor: np.ndarray) -> np.ndarray:
+        try:
+            output = self._session.run(None, {self.input_name: tensor})[0]
+        except Exception as error:  # onnxruntime's own exception types
+            raise ModelError(f"{self._model_path}: inference failed: {error}") from None
+        return np.asarray(output, dtype=np.float32)

@@ -48,6 +48,12 @@ IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp")
 MAX_FRAMES = 512
 #: Calibration runs this many frames at a time, merging ranges after (bounds its memory).
 CALIBRATION_STRIDE = 4
+#: The gate an int8 model must pass to be installed (`tdsp models prepare` and its tests use
+#: these): share of float32 detections reproduced, share of int8 detections confirmed, and the
+#: score band under the threshold within which a match still counts.
+MIN_AGREEMENT = 0.95
+MIN_PRECISION = 0.8
+SCORE_MARGIN = 0.05
 
 
 class QuantizationError(ModelError):
@@ -139,6 +145,7 @@ class _FrameReader:
 
     def __init__(self, detector: OnnxDetector, frames: Sequence[np.ndarray], input_name: str):
         self._detector = detector
+        self._shape = (detector.input_size, detector.input_size)  # the square model quantized
         self._input_name = input_name
         self._frames = list(frames)
         self._iterator: Iterator[np.ndarray] = iter(self._frames)
@@ -147,7 +154,7 @@ class _FrameReader:
         frame = next(self._iterator, None)
         if frame is None:
             return None
-        return {self._input_name: self._detector.preprocess(frame)[0]}
+        return {self._input_name: self._detector.preprocess(frame, self._shape)[0]}
 
     def set_range(self, start_index: int, end_index: int) -> None:
         """Strided calibration: the next pass yields frames ``[start_index, end_index)``."""
@@ -186,7 +193,7 @@ def quantize_detector(
     with tempfile.TemporaryDirectory(prefix="tdsp-quant-") as scratch:
         float_path = Path(scratch) / "float32.onnx"
         onnx.save(model, str(float_path))
-        reference = OnnxDetector(float_path, input_size)
+        reference = OnnxDetector(float_path, input_size, frame_size=(input_size, input_size))
         stride = min(CALIBRATION_STRIDE, len(calibration))
         usable = list(calibration)[: len(calibration) - len(calibration) % stride]
         reader = _FrameReader(reference, usable, model.graph.input[0].name)
@@ -219,7 +226,7 @@ def _detections_at(detector: OnnxDetector, frame: np.ndarray, margin: float
 
 def measure_agreement(
     reference: OnnxDetector, candidate: OnnxDetector, frames: Sequence[np.ndarray],
-    iou_threshold: float = 0.5, score_margin: float = 0.05,
+    iou_threshold: float = 0.5, score_margin: float = SCORE_MARGIN,
 ) -> Agreement:
     """Detections of ``candidate`` matched one-to-one to ``reference``'s over ``frames``.
 
@@ -241,8 +248,8 @@ def measure_agreement(
 
 def prepare_int8(
     source: Path, input_size: int, frames: Sequence[np.ndarray], out_dir: Path,
-    min_agreement: float = 0.95, threads: int = 1, score_margin: float = 0.05,
-    min_precision: float = 0.8,
+    min_agreement: float = MIN_AGREEMENT, threads: int = 1, score_margin: float = SCORE_MARGIN,
+    min_precision: float = MIN_PRECISION,
 ) -> dict[str, Any]:
     """Quantize, verify and install the int8 detector for one input size.
 

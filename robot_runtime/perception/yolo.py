@@ -20,19 +20,22 @@ from robot_runtime.types import Detection
 
 #: Grey the letterbox pads with, as ultralytics does (so the model sees what it was trained on).
 PAD_VALUE = 114
+#: The largest stride of the YOLOv8/YOLO11 heads: input sides are multiples of it [px].
+STRIDE = 32
 #: At most this many candidates enter NMS (highest scores first): bounds its O(n^2) cost.
 MAX_NMS_CANDIDATES = 3000
 
 
 @dataclass(frozen=True, slots=True)
 class Letterbox:
-    """How an ``(height, width)`` image sits inside the square ``size`` x ``size`` input.
+    """How an ``(height, width)`` image sits inside the ``input_height`` x ``input_width`` input.
 
     The image is scaled by ``scale`` to ``(new_height, new_width)`` and padded with ``left`` /
     ``top`` pixels before it (and the remainder after), all in input pixels.
     """
 
-    size: int
+    input_height: int
+    input_width: int
     height: int
     width: int
     scale: float
@@ -51,24 +54,49 @@ class Letterbox:
         return out
 
 
-def letterbox_geometry(height: int, width: int, size: int) -> Letterbox:
-    """Scale that fits the image into ``size`` keeping its aspect ratio, and the centring pads.
+def input_shape(height: int, width: int, size: int, stride: int = STRIDE) -> tuple[int, int]:
+    """The model input ``(height, width)`` [px] for an image: its long side scaled to ``size``,
+    the short side padded up to a multiple of ``stride``.
 
-    Same arithmetic as ultralytics' ``LetterBox(auto=False)``: ``scale = min(size/h, size/w)``,
-    the scaled side rounded, the padding split in two with the odd pixel after the image.
+    Ultralytics' rectangular inference (``LetterBox(auto=True)``): a 640x480 camera frame at
+    ``size`` 320 is a 320x256 input, 20 % less work than the 320x320 square, same scale.
 
     Args:
         height: image height [px], >= 1.
         width: image width [px], >= 1.
-        size: square model input side [px].
+        size: long side of the input [px], a multiple of ``stride``.
     """
-    scale = min(size / height, size / width)
-    new_width = min(size, max(1, int(round(width * scale))))
+    scale = size / max(height, width)
     new_height = min(size, max(1, int(round(height * scale))))
-    pad_x = (size - new_width) / 2
-    pad_y = (size - new_height) / 2
+    new_width = min(size, max(1, int(round(width * scale))))
+    def padded(side: int) -> int:
+        return min(size, -(-side // stride) * stride)
+
+    return padded(new_height), padded(new_width)
+
+
+def letterbox_geometry(height: int, width: int, size: int,
+                       shape: tuple[int, int] | None = None) -> Letterbox:
+    """Scale that fits the image into the input keeping its aspect ratio, and the centring pads.
+
+    Same arithmetic as ultralytics' ``LetterBox``: ``scale = min(size/h, size/w)``, the scaled
+    side rounded, the padding split in two with the odd pixel after the image.
+
+    Args:
+        height: image height [px], >= 1.
+        width: image width [px], >= 1.
+        size: long side of the model input [px].
+        shape: the input ``(height, width)`` [px]; ``None`` is the ``size`` x ``size`` square.
+    """
+    input_height, input_width = shape if shape is not None else (size, size)
+    scale = min(size / height, size / width)
+    new_width = min(input_width, max(1, int(round(width * scale))))
+    new_height = min(input_height, max(1, int(round(height * scale))))
+    pad_x = (input_width - new_width) / 2
+    pad_y = (input_height - new_height) / 2
     return Letterbox(
-        size=size,
+        input_height=input_height,
+        input_width=input_width,
         height=height,
         width=width,
         scale=scale,

@@ -5,7 +5,8 @@ convolutional (the upsampling ``Resize`` nodes use scales, not sizes), but the d
 (``/model.22/`` for YOLOv8, ``/model.23/`` for YOLO11) has the anchor grid, the per-anchor
 strides and the reshape targets baked in for ``N = sum((S / s)^2)`` anchors, ``s`` in
 (8, 16, 32). :func:`with_input_size` recomputes exactly those constants for another side ``S``,
-so one export serves 320, 480 and 640 inputs. :func:`to_float32` turns an fp16 export into fp32
+so one export serves 320, 480 and 640 inputs, square or rectangular (``320 x 256`` for a 4:3
+camera). :func:`to_float32` turns an fp16 export into fp32
 (what the int8 quantizer and the CPU kernels want).
 """
 
@@ -38,19 +39,26 @@ def head_prefix(model: onnx.ModelProto) -> str:
     raise ModelError(f"cannot find an ultralytics '/model.N/' head producing output {output!r}")
 
 
-def static_input_size(model: onnx.ModelProto) -> int | None:
-    """The square input side [px] if the input is static ``(1, 3, S, S)``, else ``None``."""
+def static_input_shape(model: onnx.ModelProto) -> tuple[int, int] | None:
+    """The input ``(height, width)`` [px] if it is static ``(1, 3, H, W)``, else ``None``."""
     dims = model.graph.input[0].type.tensor_type.shape.dim
     values = [d.dim_value if d.HasField("dim_value") else None for d in dims]
     if len(values) != 4:
         raise ModelError(f"expected a (1, 3, H, W) image input, got {len(values)} dimensions")
-    if values[2] is not None and values[2] == values[3]:
-        return int(values[2])
+    if values[2] and values[3]:
+        return int(values[2]), int(values[3])
     return None
 
 
-def anchor_grid(size: int, strides: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """Ultralytics' ``make_anchors`` for a square input: centres in grid cells and strides.
+def static_input_size(model: onnx.ModelProto) -> int | None:
+    """The square input side [px] if the input is static ``(1, 3, S, S)``, else ``None``."""
+    shape = static_input_shape(model)
+    return shape[0] if shape is not None and shape[0] == shape[1] else None
+
+
+def anchor_grid(height: int, width: int, strides: tuple[int, ...]
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Ultralytics' ``make_anchors`` for an input of ``height`` x ``width`` [px].
 
     Returns:
         ``anchors (1, 2, N)`` float32, rows x then y, ``x + 0.5`` varying fastest, one stride
@@ -58,10 +66,10 @@ def anchor_grid(size: int, strides: tuple[int, ...]) -> tuple[np.ndarray, np.nda
     """
     points, stride_rows = [], []
     for stride in strides:
-        cells = size // stride
-        ys, xs = np.meshgrid(np.arange(cells) + 0.5, np.arange(cells) + 0.5, indexing="ij")
+        rows, columns = height // stride, width // stride
+        ys, xs = np.meshgrid(np.arange(rows) + 0.5, np.arange(columns) + 0.5, indexing="ij")
         points.append(np.stack([xs.ravel(), ys.ravel()]))
-        stride_rows.append(np.full(cells * cells, stride))
+        stride_rows.append(np.full(rows * columns, stride))
     anchors = np.concatenate(points, axis=1)[None].astype(np.float32)
     return anchors, np.concatenate(stride_rows)[None].astype(np.float32)
 
@@ -98,12 +106,20 @@ def _strides_of(stride_row: np.ndarray) -> tuple[int, ...]:
 
 
 def with_input_size(model: onnx.ModelProto, size: int) -> onnx.ModelProto:
-    """A copy of an ultralytics detection export that takes ``(1, 3, size, size)`` input.
+    """A copy of an ultralytics detection export that takes ``(1, 3, size, size)`` input."""
+    return with_input_shape(model, size, size)
+
+
+def with_input_shape(model: onnx.ModelProto, height: int, width: int) -> onnx.ModelProto:
+    """A copy of an ultralytics detection export that takes ``(1, 3, height, width)`` input.
+
+    The export's anchor grid is that of its static input shape (a square one, whose anchor
+    count tells its side, where the input is not static).
 
     Raises:
         ModelError: the head does not look like an ultralytics anchor-free Detect head (no
-            ``(1, N)`` stride constant and ``(1, 2, N)`` anchor constants consistent with a
-            square input), or ``size`` is not a multiple of the largest stride.
+            ``(1, N)`` stride constant and ``(1, 2, N)`` anchor constants consistent with its
+            input), or a side is not a multiple of the largest stride.
     """
     prefix = head_prefix(model)
     constants = _head_constants(model, prefix)
@@ -115,13 +131,17 @@ def with_input_size(model: onnx.ModelProto, size: int) -> onnx.ModelProto:
     old_stride = constants[stride_names[0]]
     strides = _strides_of(old_stride)
     old_count = old_stride.shape[1]
-    old_size = int(round(np.sqrt(old_count / sum(1.0 / s**2 for s in strides))))
-    old_anchors, _ = anchor_grid(old_size, strides)
+    old_shape = static_input_shape(model)
+    if old_shape is None:
+        side = int(round(np.sqrt(old_count / sum(1.0 / s**2 for s in strides))))
+        old_shape = (side, side)
+    old_anchors, _ = anchor_grid(*old_shape, strides)
     if old_anchors.shape[2] != old_count:
         raise ModelError(f"{prefix} head: strides {strides} do not fit {old_count} anchors")
-    if size % max(strides):
-        raise ModelError(f"input size must be a multiple of {max(strides)}, got {size}")
-    anchors, stride_row = anchor_grid(size, strides)
+    for side in (height, width):
+        if side <= 0 or side % max(strides):
+            raise ModelError(f"input size must be a multiple of {max(strides)}, got {side}")
+    anchors, stride_row = anchor_grid(height, width, strides)
     count = anchors.shape[2]
     result = onnx.ModelProto()
     result.CopyFrom(model)
@@ -134,7 +154,7 @@ def with_input_size(model: onnx.ModelProto, size: int) -> onnx.ModelProto:
             _replace_constant(result, name, stride_row)
         elif value.dtype == np.int64 and value.ndim == 1 and old_count in value:
             _replace_constant(result, name, np.where(value == old_count, count, value))
-    _set_dims(result.graph.input[0], [1, 3, size, size])
+    _set_dims(result.graph.input[0], [1, 3, height, width])
     out_dims = result.graph.output[0].type.tensor_type.shape.dim
     _set_dims(result.graph.output[0], [1, out_dims[1].dim_value or 0, count])
     del result.graph.value_info[:]
