@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import cv2
@@ -11,7 +12,7 @@ import onnx
 import pytest
 
 from robot_runtime.cli import main
-from robot_runtime.config.detector import DetectorConfig
+from robot_runtime.config.detector import DEFAULT_INPUT_SIZE, DetectorConfig
 from robot_runtime.errors import InputError
 from robot_runtime.perception import models, quantize
 from robot_runtime.perception.detector import OnnxDetector
@@ -28,7 +29,7 @@ def frames(vtest_path: Path) -> list[np.ndarray]:
 def prepared(tmp_path_factory, frames) -> tuple[Path, dict]:
     out_dir = tmp_path_factory.mktemp("models")
     source = models.packaged_model(models.DEFAULT_DETECTOR)
-    entry = quantize.prepare_int8(source, SIZE, frames, out_dir, min_agreement=0.9)
+    entry = quantize.prepare_int8(source, SIZE, frames, out_dir)  # the command's own gate
     return out_dir, entry
 
 
@@ -42,7 +43,10 @@ def test_manifest_records_source_size_and_verification(prepared) -> None:
     assert entry["sha256"] == models.sha256_of(out_dir / entry["file"])
     check = entry["verification"]
     assert check["frames"] == 8 and check["reference_detections"] > 0
-    assert check["recall"] >= 0.9 and check["precision"] >= 0.9
+    assert check["recall"] >= quantize.MIN_AGREEMENT
+    assert check["precision"] >= quantize.MIN_PRECISION
+    assert (check["min_agreement"], check["min_precision"]) == (quantize.MIN_AGREEMENT,
+                                                                quantize.MIN_PRECISION)
 
 
 def test_int8_graph_is_quantized_except_the_decode(prepared) -> None:
@@ -65,8 +69,23 @@ def test_daemon_config_loads_int8_and_it_agrees_with_fp32(prepared, monkeypatch,
     fp32 = OnnxDetector.from_config(DetectorConfig(model="fp32", input_size=SIZE))
     agreement = quantize.measure_agreement(fp32, int8, frames[1::3])
     assert agreement.reference_detections >= 5
-    assert agreement.recall >= 0.9 and agreement.precision >= 0.9
+    assert agreement.recall >= quantize.MIN_AGREEMENT
+    assert agreement.precision >= quantize.MIN_PRECISION
     assert agreement.strict_recall <= agreement.recall
+
+
+def test_the_default_detector_make_prepared_passed_the_gate() -> None:
+    """`make test` runs the same models step as `make demo`: the model the demo and the HIL
+    load by default (int8 at the default input size) exists and passed the command's gate."""
+    if not os.environ.get("TDSP_MODELS_DIR"):
+        pytest.skip("run through `make test`, which prepares the models into $TDSP_MODELS_DIR")
+    path, entry = models.find_prepared(models.int8_key(DEFAULT_INPUT_SIZE))
+    assert entry["sha256"] == models.sha256_of(path)
+    check = entry["verification"]
+    assert check["recall"] >= quantize.MIN_AGREEMENT, check
+    assert check["precision"] >= quantize.MIN_PRECISION, check
+    assert check["min_agreement"] >= quantize.MIN_AGREEMENT
+    assert check["reference_detections"] >= 200, "too few detections to judge the gate"
 
 
 def test_models_list_shows_the_prepared_model(prepared, monkeypatch, capsys) -> None:

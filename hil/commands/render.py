@@ -43,6 +43,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     quality.add_argument("--frames", type=int, default=100, help="world snapshots to render")
     quality.add_argument("--stride", type=int, default=5, help="score every STRIDE-th frame")
     quality.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    quality.add_argument("--model", default=None,
+                         help="int8, fp32 or an ONNX path (default: the daemon's detector)")
+    quality.add_argument("--input-size", type=int, default=None, choices=(320, 480, 640),
+                         help="detector input [px] (default: the daemon's)")
     quality.set_defaults(func=run_quality)
 
 
@@ -143,6 +147,6 @@ def run_quality(args: argparse.Namespace) -> int:
     frames = (frame for index, frame in
               enumerate(render_tour(scenario, args.seed, robots, args.frames))
               if index % args.stride == 0)
-    quality = evaluate(frames, project_detector())
+    quality = evaluate(frames, project_detector(args.model, args.input_size))
     print(f"{scenario.name}: {quality.summary()}")
     return 0

@@ -162,12 +162,21 @@ def evaluate(frames: Iterable[RenderedFrame], detect: Callable[[np.ndarray], Seq
     return quality
 
 
-def project_detector(input_size: int = 640, score_threshold: float = 0.25
+def project_detector(model: str | None = None, input_size: int | None = None,
+                     score_threshold: float | None = None
                      ) -> Callable[[np.ndarray], Sequence[Detection]]:
-    """The project's detector on the packaged YOLOv8s person model (fp16 ONNX), one thread."""
-    from robot_runtime.perception.detector import OnnxDetector
-    from robot_runtime.perception.models import resolve_detector_model
+    """The daemon's detector as ``[detector]`` configures it (default: its defaults), one thread.
 
-    detector = OnnxDetector(resolve_detector_model("fp32", input_size), input_size,
-                            threads=1, score_threshold=score_threshold)
-    return detector.detect
+    Args:
+        model: ``"int8"`` (prepared), ``"fp32"`` or a path; ``None`` is the daemon's default.
+        input_size: long side of the input [px]; ``None`` is the daemon's default.
+        score_threshold: ``None`` is the daemon's default.
+    """
+    from robot_runtime.config.base import parse_model
+    from robot_runtime.config.detector import DetectorConfig
+    from robot_runtime.perception.detector import OnnxDetector
+
+    chosen = {"model": model, "input_size": input_size, "score_threshold": score_threshold}
+    config = parse_model(DetectorConfig, {k: v for k, v in chosen.items() if v is not None},
+                         source="detector")
+    return OnnxDetector.from_config(config).detect
