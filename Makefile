@@ -58,13 +58,19 @@ SYSTOOLS := socat systemd-analyze chromium
 
 install: $(STAMP) $(DATA)/vtest.avi
 
-# The int8 detector, calibrated on rendered HIL frames of a seed no evaluation uses.
+# The int8 detector: calibrated on rendered HIL frames of tuning seeds (no evaluation uses them)
+# of a hall and a crowd among obstacles, and on real pedestrians (vtest.avi); verified against
+# float32 on held-out frames of the same sources (1 in 4) before it is installed in the clone.
 CALIBRATION := .cache/calibration
-$(CALIBRATION)/gt.jsonl: | $(STAMP)
-	$(BIN)/tdsp hil render fifty-people --robot 0 --frames 240 --seed 1000 --out $(CALIBRATION)
+CALIBRATION_SETS := $(CALIBRATION)/fifty-people-1000 $(CALIBRATION)/fifty-people-obstacles-1001
+$(CALIBRATION)/fifty-people-1000/gt.jsonl: | $(STAMP)
+	$(BIN)/tdsp hil render fifty-people --robot 0 --frames 240 --seed 1000 --out $(@D)
+$(CALIBRATION)/fifty-people-obstacles-1001/gt.jsonl: | $(STAMP)
+	$(BIN)/tdsp hil render fifty-people-obstacles --robot 1 --frames 240 --seed 1001 --out $(@D)
 
-models: $(STAMP) $(CALIBRATION)/gt.jsonl
-	$(BIN)/tdsp models list | grep -q "person-int8-320" || $(BIN)/tdsp models prepare --calibration $(CALIBRATION) --sizes 320
+models: $(STAMP) $(DATA)/vtest.avi $(CALIBRATION_SETS:%=%/gt.jsonl)
+	$(BIN)/tdsp models prepare --if-missing $(CALIBRATION_SETS:%=--calibration %) \
+	  --calibration $(DATA)/vtest.avi
 
 demo: models
 	$(BIN)/tdsp hil demo --out out/demo

@@ -36,7 +36,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                          help="directory of frames (e.g. from `tdsp hil render`) or a video "
                          "file; repeat to mix sources (rendered and real frames); default "
                          "$TDSP_CALIBRATION, else $TDSP_TESTDATA/vtest.avi")
-    prepare.add_argument("--sizes", default="320,480,640", help="input sides [px], comma separated")
+    prepare.add_argument("--sizes", default=None, help="input sides [px], comma separated "
+                         "(default: the daemon's detector.input_size)")
+    prepare.add_argument("--if-missing", action="store_true",
+                         help="skip sizes already prepared in the models directory (intact)")
     prepare.add_argument("--frames", type=int, default=160,
                          help="frames read from each calibration source (1 in 4 held out)")
     prepare.add_argument("--min-agreement", type=float, default=None,
@@ -118,13 +121,18 @@ def _sizes(text: str) -> list[int]:
 
 
 def run_prepare(args: argparse.Namespace) -> int:
+    from robot_runtime.config.detector import DEFAULT_INPUT_SIZE
     from robot_runtime.perception import models, quantize
 
-    sizes = _sizes(args.sizes)
+    sizes = _sizes(args.sizes or str(DEFAULT_INPUT_SIZE))
+    out_dir = Path(args.out) if args.out else models.user_models_dir()
+    if args.if_missing:
+        sizes = [size for size in sizes if not _prepared_intact(out_dir, size)]
+        if not sizes:
+            return 0
     source = Path(args.source) if args.source else models.packaged_model(models.DEFAULT_DETECTOR)
     sources = _calibration_sources(args.calibration)
-    out_dir = Path(args.out) if args.out else models.user_models_dir()
-    frames = [frame for source in sources for frame in quantize.read_frames(source, args.frames)]
+    frames = [frame for origin in sources for frame in quantize.read_frames(origin, args.frames)]
     print(f"calibrating on {len(frames)} frames of {', '.join(map(str, sources))}",
           file=sys.stderr)
     gate = {name: value for name, value in (("min_agreement", args.min_agreement),
@@ -146,6 +154,20 @@ def run_prepare(args: argparse.Namespace) -> int:
               f"{check['strict_precision']:.1%}) over {check['frames']} held-out frames "
               f"({check['reference_detections']} detections)")
     return 1 if failures else 0
+
+
+def _prepared_intact(out_dir: Path, size: int) -> bool:
+    """Whether the int8 model for ``size`` is in ``out_dir`` and its file matches the manifest."""
+    from robot_runtime.perception import models
+
+    try:
+        path, entry = models.find_prepared(models.int8_key(size), [out_dir])
+    except TdspError:
+        return False
+    intact = models.sha256_of(path) == entry.get("sha256")
+    print(f"{path}: already prepared{'' if intact else ', but damaged: preparing again'}",
+          file=sys.stderr)
+    return intact
 
 
 def run_list(args: argparse.Namespace) -> int:
