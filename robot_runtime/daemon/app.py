@@ -10,7 +10,7 @@ Two schedulings (``pipeline.scheduling``):
 
 - ``threads`` (a robot): the camera loop (detect, track, key frames) never waits for the
   describer; the identity thread (describe, embed, cluster, store, swarm exchange) takes crops
-  from the key-frame selector's bounded queue; the exploration loop and the link's heartbeat have
+  from the key-frame selector's bounded, locked queue (waiting on its condition); the exploration loop and the link's heartbeat have
   threads of their own.
 - ``lockstep`` (the HIL): one loop handles each frame completely (control, perception, identity,
   exchange) before asking for the next, with time taken from the frames, so a run repeats.
@@ -95,6 +95,8 @@ class App:
     def stop(self) -> None:
         self.stop_event.set()
         self.notifier.stopping()
+        if self.perception is not None:
+            self.perception.keyframes.wake()  # the identity thread may wait for a crop
         for thread in self._threads:
             thread.join(timeout=10.0)
         counters = self.status.snapshot()["counters"]

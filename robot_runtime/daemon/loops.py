@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 logger = logging.getLogger(__name__)
 
 CAMERA_TIMEOUT_S = 0.5  # a read waits this long before the loop checks for a stop [s]
-IDLE_WAIT_S = 0.02  # identity thread's pause when no crop waits [s]
+IDLE_WAIT_MAX_S = 0.25  # longest the identity thread waits for a crop between checks [s]
 LOCKSTEP_FRAME_TIMEOUT_S = 120.0  # a lock-step world may be slow, never silent this long [s]
 
 
@@ -46,7 +46,12 @@ def identity_loop(app: App) -> None:
     next_exchange = 0.0
     while not app.stop_event.is_set():
         app.beat("identity")
-        crop = app.perception.take_crop()
+        # Wait on the selector's condition (woken by a queued crop, or by App.stop), at most
+        # until the next swarm exchange is due.
+        wait_s = IDLE_WAIT_MAX_S
+        if app.exchange is not None:
+            wait_s = min(wait_s, max(0.0, next_exchange - time.monotonic()))
+        crop = app.perception.take_crop(wait_s)
         now = time.monotonic()
         if crop is not None:
             app.identity.observe(crop, app.perception.co_visible(crop))
@@ -56,8 +61,6 @@ def identity_loop(app: App) -> None:
             app.exchange.tick(now)
             app.status.time("exchange", time.perf_counter() - start)
             next_exchange = now + app.config.pipeline.exchange_period_s
-        if crop is None:
-            app.stop_event.wait(IDLE_WAIT_S)
 
 
 def lockstep_round(app: App) -> None:

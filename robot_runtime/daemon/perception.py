@@ -70,9 +70,10 @@ class FramePerception:
         """Other tracks seen in the crop's frame (different people from the crop's track)."""
         return self._co_visible.get(crop.frame, frozenset()) - {crop.track_id}
 
-    def take_crop(self) -> Crop | None:
-        return self.keyframes.take()
+    def take_crop(self, timeout: float = 0.0) -> Crop | None:
+        """The next crop for the describer, waiting up to ``timeout`` [s] for one to be queued."""
+        return self.keyframes.take(timeout)
 
     def stats(self) -> dict[str, object]:
         return {"tracks_live": self._tracker.live_track_count(),
-                "tracker": asdict(self._tracker.stats), "keyframes": asdict(self.keyframes.stats)}
+                "tracker": asdict(self._tracker.stats), "keyframes": asdict(self.keyframes.snapshot())}

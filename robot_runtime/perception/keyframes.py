@@ -6,14 +6,20 @@ once per ``interval_s`` per track, sooner when the view is ``better_view`` times
 last described one. A track waiting in the queue keeps only its best view so far. The queue holds
 ``queue_size`` crops; when the describer falls behind and the queue is full, the least useful crop
 (lowest quality, queued or new) is dropped and counted. OpenCV computes the sharpness.
+
+The selector is the hand-off between the camera thread (:meth:`KeyframeSelector.offer`) and the
+identity thread (:meth:`KeyframeSelector.take`, which waits on a condition for a crop). One lock
+guards the queue, the described-track memory and the counters; ``offer`` holds it for the whole
+frame, so the identity thread sees a frame's views all at once or not at all.
 """
 
 from __future__ import annotations
 
 import logging
+import threading
 from collections import OrderedDict
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -121,21 +127,43 @@ def view_quality(
 class KeyframeSelector:
     """Picks the crops worth describing from a stream of tracked frames.
 
+    Safe to share between one offering thread and one taking thread (see the module docstring).
+
     Args:
         config: the ``[keyframes]`` section.
     """
 
     def __init__(self, config: KeyframesConfig) -> None:
         self.config = config
-        self.stats = KeyframeStats()
+        self.stats = KeyframeStats()  # written under _ready's lock; read it with snapshot()
         # Waiting crops by track id, in queue order; bound: config.queue_size.
         self._queue: OrderedDict[int, Crop] = OrderedDict()
         # track id -> (t, quality) of its last crop handed out; bound: MAX_REMEMBERED_TRACKS.
         self._described: OrderedDict[int, tuple[float, float]] = OrderedDict()
+        self._ready = threading.Condition()  # notified when a crop is queued or on wake()
+        self._waiters = 0
+        self._woken = 0
 
     def __len__(self) -> int:
         """Crops waiting in the queue."""
-        return len(self._queue)
+        with self._ready:
+            return len(self._queue)
+
+    def snapshot(self) -> KeyframeStats:
+        """A consistent copy of the counters."""
+        with self._ready:
+            return replace(self.stats)
+
+    def waiting(self) -> bool:
+        """A thread is blocked in :meth:`take`."""
+        with self._ready:
+            return self._waiters > 0
+
+    def wake(self) -> None:
+        """Release every thread waiting in :meth:`take` (it returns ``None``): used at stop."""
+        with self._ready:
+            self._woken += 1
+            self._ready.notify_all()
 
     def offer(
         self, frame: Frame, tracks: Sequence[TrackedBox], occluders: Sequence[Box] = ()
@@ -152,6 +180,10 @@ class KeyframeSelector:
         """
         if not tracks:
             return
+        with self._ready:
+            self._offer(frame, tracks, occluders)
+
+    def _offer(self, frame: Frame, tracks: Sequence[TrackedBox], occluders: Sequence[Box]) -> None:
         height, width = frame.image.shape[:2]
         boxes = np.array([track.box for track in tracks], dtype=np.float64)
         overlaps = overlap_fractions(boxes)
@@ -172,14 +204,27 @@ class KeyframeSelector:
             else:
                 self._consider(frame, track, float(overlap))
 
-    def take(self) -> Crop | None:
-        """The oldest waiting crop (and it counts as described), or ``None``."""
-        if not self._queue:
-            return None
-        _, crop = self._queue.popitem(last=False)
-        self._remember(crop.track_id, crop.t, crop.quality)
-        self.stats.taken += 1
-        return crop
+    def take(self, timeout: float = 0.0) -> Crop | None:
+        """The oldest waiting crop (and it counts as described), or ``None``.
+
+        Args:
+            timeout: how long to wait for a crop when none is queued [s]; 0 returns at once.
+                :meth:`wake` ends the wait early.
+        """
+        with self._ready:
+            if not self._queue and timeout > 0:
+                woken = self._woken
+                self._waiters += 1
+                try:
+                    self._ready.wait_for(lambda: self._queue or self._woken != woken, timeout)
+                finally:
+                    self._waiters -= 1
+            if not self._queue:
+                return None
+            _, crop = self._queue.popitem(last=False)
+            self._remember(crop.track_id, crop.t, crop.quality)
+            self.stats.taken += 1
+            return crop
 
     def _consider(self, frame: Frame, track: TrackedBox, overlap: float) -> None:
         """Queue, replace or skip one admissible view."""
@@ -213,6 +258,7 @@ class KeyframeSelector:
             del self._queue[worst.track_id]
         self._queue[crop.track_id] = crop
         self.stats.queued += 1
+        self._ready.notify()
 
     def _cut(self, frame: Frame, track: TrackedBox, overlap: float) -> Crop:
         x1, y1, x2, y2 = (int(round(v)) for v in track.box)
