@@ -57,7 +57,9 @@ def test_example_config_runs_under_the_units_timing(vtest_path: Path) -> None:
     assert exchange["enabled"], "the example takes part in the swarm exchange"
     with DaemonRig(vtest_path, {"exchange": exchange}, base_config=example) as rig:
         rig.data_dir.mkdir(parents=True)
-        (rig.data_dir / example["exchange"]["swarm_key_file"]).write_bytes(b"k" * 32)
+        key_path = rig.data_dir / example["exchange"]["swarm_key_file"]
+        key_path.write_bytes(b"k" * 32)
+        key_path.chmod(0o600)
         rig.start(watchdog_usec=int(watchdog_s * 1e6), env=unit_environment(settings))
         ready_s = rig.wait_for("READY=1", float(settings["TimeoutStartSec"]))
         rig.wait_for("WATCHDOG=1", 3 * watchdog_s, count=2)

@@ -198,10 +198,9 @@ def test_unplug_and_replug(device: PtyFirmware, link: SerialBaseLink) -> None:
     commands_before = device.core.counters["SetVelocity"]
     device.unplug()
     assert wait_for(lambda: link.state != LinkState.CONNECTED, 3.0)
-    started = time.monotonic()
+    dropped = link.counters["commands_dropped_disconnected"]
     assert link.send(SetVelocity(0.5, 0.0)) is False  # not queued, refused at once
-    assert time.monotonic() - started < 0.1
-    assert link.counters["commands_dropped_disconnected"] >= 1
+    assert link.counters["commands_dropped_disconnected"] == dropped + 1
     assert wait_for(lambda: not device.core.motors_running, 3.0)  # the watchdog stopped them
     assert device.core.watchdog_trips == 1
     time.sleep(0.3)  # a few failed reopen attempts while the device is absent

@@ -98,9 +98,13 @@ def test_metrics_has_every_field_in_range(metrics: dict[str, Any]) -> None:
         assert all(0.0 <= row[k] <= 1.0 for k in UNIT_FIGURES), row
         assert 0 <= row["people_found"] <= min(4, row["clusters"])
         assert row["fragmentation"] >= 1.0 if row["people_found"] else row["fragmentation"] == 0
-        assert row["bytes_sent"] >= 0 and row["bytes_received"] >= 0
     for row in metrics["robots"]:  # the run did something: people described and exchanged
         assert row["clusters"] >= 1 and row["people_found"] >= 1 and row["bytes_received"] > 0
+    sent = [row["bytes_sent"] for row in metrics["robots"]]
+    received = [row["bytes_received"] for row in metrics["robots"]]
+    # Two robots on one radio: what one received the other sent (less what the radio lost).
+    assert 0 < received[0] <= sent[1] and 0 < received[1] <= sent[0]
+    assert metrics["swarm"]["bytes_sent"] == pytest.approx(sum(sent) / 2)
     mean_purity = sum(r["purity"] for r in metrics["robots"]) / 2
     assert metrics["swarm"]["purity"] == pytest.approx(mean_purity)
 

@@ -195,12 +195,15 @@ def test_query_with_socat(served: tuple) -> None:
     server, clusters, _ = served
     request = json.dumps({"id": "s", "method": "query",
                           "params": {"text": "a person with a black outfit", "k": 1}})
-    started = time.monotonic()
-    output = subprocess.run(
-        ["socat", "-t", "2", "-", f"UNIX-CONNECT:{server.path}"],
-        input=request + "\n", capture_output=True, text=True, timeout=10, check=True,
-    ).stdout
-    assert time.monotonic() - started < 10
+    # socat half-closes after the request and would wait 120 s for the server to close its
+    # side; the server closes at the client's EOF, so socat exits long before the timeout.
+    try:
+        output = subprocess.run(
+            ["socat", "-t", "120", "-", f"UNIX-CONNECT:{server.path}"],
+            input=request + "\n", capture_output=True, text=True, timeout=60, check=True,
+        ).stdout
+    except subprocess.TimeoutExpired:
+        pytest.fail("the server kept the connection open after the client's EOF")
     reply = json.loads(output.splitlines()[0])
     assert reply["result"][0]["cluster_id"] == clusters["black"]
 

@@ -135,6 +135,7 @@ def test_three_ros2_robots_converge_and_answer_queries(tmp_path: Path) -> None:
 
         key_file = tmp_path / "swarm.key"
         key_file.write_bytes(KEY)
+        key_file.chmod(0o600)
         query = subprocess.run(
             [
                 str(REPO / ".venv" / "bin" / "tdsp"),

@@ -130,7 +130,9 @@ def _start_daemon(request: RunRequest, scenario: Scenario, seed: int, rid: int, 
     if data_dir.exists():
         shutil.rmtree(data_dir)
     data_dir.mkdir(parents=True)
-    (data_dir / "swarm.key").write_bytes(swarm_key(seed))
+    key_path = data_dir / "swarm.key"
+    key_path.write_bytes(swarm_key(seed))
+    key_path.chmod(0o600)  # the daemon refuses a key that group or others can read
     config = robot_config(
         method=request.method, robot=rid, seed=seed, data_dir=data_dir,
         camera_url=f"sim://{server.socket_path}?robot={rid}",

@@ -10,8 +10,8 @@ Two schedulings (``pipeline.scheduling``):
 
 - ``threads`` (a robot): the camera loop (detect, track, key frames) never waits for the
   describer; the identity thread (describe, embed, cluster, store, swarm exchange) takes crops
-  from the key-frame selector's bounded, locked queue (waiting on its condition); the exploration loop and the link's heartbeat have
-  threads of their own.
+  from the key-frame selector's bounded, locked queue (waiting on its condition); the
+  exploration loop and the link's heartbeat have threads of their own.
 - ``lockstep`` (the HIL): one loop handles each frame completely (control, perception, identity,
   exchange) before asking for the next, with time taken from the frames, so a run repeats.
 """

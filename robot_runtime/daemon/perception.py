@@ -76,4 +76,5 @@ class FramePerception:
 
     def stats(self) -> dict[str, object]:
         return {"tracks_live": self._tracker.live_track_count(),
-                "tracker": asdict(self._tracker.stats), "keyframes": asdict(self.keyframes.snapshot())}
+                "tracker": asdict(self._tracker.stats),
+                "keyframes": asdict(self.keyframes.snapshot())}

@@ -14,6 +14,8 @@ and does not mark its range as held.
 from __future__ import annotations
 
 import logging
+import os
+import stat
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -107,11 +109,27 @@ class SwarmSink:
 
 
 def read_swarm_key(path: Path) -> bytes:
-    """The shared swarm key (raw bytes of the key file, surrounding whitespace stripped)."""
+    """The shared swarm key (raw bytes of the key file, surrounding whitespace stripped).
+
+    Like ssh with a private key, a key file that its group or others may read (or write) is
+    refused: whoever can read it can forge the swarm's messages.
+
+    Raises:
+        ConfigError: the file is missing, unreadable, too open or too short; the message says
+            how to fix it.
+    """
     try:
-        key = path.read_bytes().strip()
+        with path.open("rb") as handle:
+            mode = os.fstat(handle.fileno()).st_mode
+            key = handle.read().strip()
     except OSError as error:
         raise ConfigError(f"exchange.swarm_key_file: cannot read {path}: {error}") from None
+    if stat.S_IMODE(mode) & 0o077:
+        raise ConfigError(
+            f"exchange.swarm_key_file: {path} has permissions {stat.S_IMODE(mode):04o}, readable "
+            f"or writable by group or others; the swarm key must be private to the daemon's "
+            f"user: run 'chmod 600 {path}'"
+        )
     if len(key) < 16:
         raise ConfigError(f"exchange.swarm_key_file: {path} holds {len(key)} bytes, need >= 16")
     return key
