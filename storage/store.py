@@ -34,11 +34,18 @@ from storage.eviction import EvictionReport
 from storage.merging import apply_merge
 from storage.migrations import migrate
 from storage.reader import _BUSY_TIMEOUT_MS, StoreReader
+from storage.recovery import (
+    CorruptStoreError,
+    check_header,
+    corrupt_message,
+    is_corruption,
+    quarantine,
+    quick_check,
+)
 from storage.retention import apply_bounds
 
 logger = logging.getLogger(__name__)
 
-_SQLITE_MAGIC = b"SQLite format 3\x00"
 #: The file may grow to this multiple of ``max_db_bytes`` before writes fail with "full"
 #: (headroom between enforcement passes); enforcement brings it back under ``max_db_bytes``.
 _HARD_CAP_FACTOR = 1.5
@@ -58,21 +65,6 @@ T = TypeVar("T")
 
 class StoreFullError(StoreError):
     """A write did not fit (disk full, or the store's page cap) even after evicting."""
-
-
-def _check_file(path: Path) -> None:
-    """Refuse a path that is not a file, or a file without the SQLite header, before SQLite."""
-    try:
-        if path.is_dir():
-            raise StoreError(f"{path}: is a directory, expected a store file")
-        if not path.exists() or path.stat().st_size == 0:
-            return
-        with path.open("rb") as handle:
-            header = handle.read(len(_SQLITE_MAGIC))
-    except OSError as error:
-        raise StoreError(f"{path}: cannot read: {error}") from None
-    if header != _SQLITE_MAGIC:
-        raise StoreError(f"{path}: not an SQLite database (corrupt or foreign file)")
 
 
 def _lock_writer(path: Path) -> int:
@@ -118,16 +110,31 @@ class Store(StoreReader):
 
     @classmethod
     def open(cls, path: str | Path, config: StoreConfig, robot_id: str) -> Store:
-        """Open or create the store as its writer, applying pending migrations.
+        """Open or create the store as its writer, checking it and applying pending migrations.
+
+        A damaged file (see :mod:`storage.recovery`) is refused, or with
+        ``config.on_corrupt = "quarantine"`` renamed aside and replaced by an empty store.
 
         Raises:
-            StoreError: corrupt or foreign file, newer schema, a store of another robot, or
-                SQLite refuses WAL mode.
+            CorruptStoreError: the file is damaged and ``on_corrupt`` is ``"refuse"``.
+            StoreError: foreign file, newer schema, a store of another robot, or SQLite refuses
+                WAL mode.
         """
+        path = Path(path)
+        try:
+            return cls._open_checked(path, config, robot_id)
+        except CorruptStoreError:
+            if config.on_corrupt != "quarantine":
+                raise
+            quarantine(path)
+            return cls._open_checked(path, config, robot_id)
+
+    @classmethod
+    def _open_checked(cls, path: Path, config: StoreConfig, robot_id: str) -> Store:
         if not robot_id:
             raise StoreError("robot_id must not be empty")
-        path = Path(path)
-        _check_file(path)
+        check_header(path)
+        existing = path.exists() and path.stat().st_size > 0
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as error:
@@ -141,12 +148,16 @@ class Store(StoreReader):
         store = cls(conn, path, config, robot_id)
         store._lock_fd = lock_fd
         try:
+            if existing:  # before any pragma: even setting auto_vacuum writes the header
+                quick_check(conn, path)
             store._configure()
             migrate(conn)
             store._claim(robot_id)
             store._checkpointer.start()
         except sqlite3.Error as error:
             store._release()
+            if is_corruption(error):
+                raise CorruptStoreError(corrupt_message(path, str(error))) from None
             raise StoreError(f"{path}: cannot open store: {error}") from None
         except StoreError:
             store._release()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import Field
 
 from robot_runtime.config.base import Section
@@ -31,4 +33,9 @@ class StoreConfig(Section):
     enforce_every: int = Field(
         256, ge=1, le=1_000_000,
         description="Bounds are enforced after this many added observations [observations]",
+    )
+    on_corrupt: Literal["refuse", "quarantine"] = Field(
+        "refuse",
+        description="A damaged store file at start: refuse to start (naming the file and the fix) "
+        "or rename it to <name>.corrupt-<time> and start on an empty store",
     )
