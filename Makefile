@@ -10,7 +10,7 @@ DATA := .cache/testdata
 export TDSP_TESTDATA := $(CURDIR)/$(DATA)
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: demo test bench lint experiments install models clean
+.PHONY: demo test bench lint experiments install models clean fuzz chaos
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -84,3 +84,11 @@ experiments: models
 
 clean:
 	rm -rf $(VENV) .cache out
+
+# Coverage-guided fuzzing (atheris; hypothesis where it does not install) of the serial frame
+# decoder, the swarm message decoders, the query request parser and the configuration loader:
+# FUZZ_SECONDS per target, one table; findings land in tests/fuzz/regressions/ (replayed by
+# tests/test_fuzz_targets.py) and make the target fail.
+FUZZ_SECONDS ?= 40
+fuzz: install
+	$(BIN)/python -m tests.fuzz --seconds $(FUZZ_SECONDS)

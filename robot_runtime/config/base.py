@@ -51,18 +51,26 @@ def parse_model(model: type[ModelT], data: Mapping[str, Any], source: str = "<co
         raise ConfigError(f"{source}:\n{format_validation_error(error)}") from None
 
 
+def parse_toml(data: bytes, source: str = "<config>") -> dict[str, Any]:
+    """Parse TOML bytes; text that is not UTF-8 or not TOML is a :class:`ConfigError`."""
+    try:
+        return tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"{source}: not UTF-8 text: {error}") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{source}: not valid TOML: {error}") from None
+
+
 def read_toml(path: str | Path) -> dict[str, Any]:
     """Read a TOML file; a missing or malformed file is a :class:`ConfigError`."""
     path = Path(path)
     try:
-        with path.open("rb") as handle:
-            return tomllib.load(handle)
+        data = path.read_bytes()
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{path}: not valid TOML: {error}") from None
     except OSError as error:
         raise ConfigError(f"{path}: cannot read: {error}") from None
+    return parse_toml(data, str(path))
 
 
 def load_model(model: type[ModelT], path: str | Path) -> ModelT:
