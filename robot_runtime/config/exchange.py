@@ -26,3 +26,19 @@ class ExchangeConfig(Section):
     max_message_bytes: int = Field(
         60_000, ge=1024, le=16 * 1024 * 1024, description="Largest message sent or accepted [bytes]"
     )
+    chunks_per_tick: int = Field(
+        8, ge=1, le=1000, description="Sync chunks served per exchange tick, to all peers [chunks]"
+    )
+    peer_chunks_per_tick: int = Field(
+        4, ge=1, le=1000,
+        description="Sync chunks served per tick to one peer (a flooder gets no more) [chunks]",
+    )
+    queries_per_tick: int = Field(
+        4, ge=1, le=1000, description="Swarm queries answered per tick, from all peers [queries]"
+    )
+    peer_queries_per_s: float = Field(
+        2.0, gt=0, le=1000, description="Swarm queries answered per peer, sustained [queries/s]"
+    )
+    peer_query_burst: int = Field(
+        5, ge=1, le=1000, description="Swarm queries one peer may send at once [queries]"
+    )

@@ -32,6 +32,7 @@ from robot_runtime.errors import ProtocolError, TdspError
 from robot_runtime.ports import PeerTransport
 from robot_runtime.swarm import codec
 from robot_runtime.swarm.auth import DropReason, Envelope
+from robot_runtime.swarm.budgets import PeerBuckets
 from robot_runtime.swarm.chunks import CHUNK_MARGIN, ChunkBuilder, ExchangeStore
 
 __all__ = [
@@ -134,7 +135,6 @@ class Exchange:
         pose: Callable[[], tuple[float, float, float]],
         query_handler: QueryHandler | None = None,
         max_peers: int = 64,
-        chunks_per_tick: int = 4,
         requests_per_tick: int = REQUESTS_PER_TICK,
     ) -> None:
         self._config = config
@@ -147,7 +147,10 @@ class Exchange:
         self._peers: OrderedDict[str, _Peer] = OrderedDict()
         self._outbound: OrderedDict[str, _Outbound] = OrderedDict()
         self._max_peers = max_peers
-        self._chunks_per_tick = chunks_per_tick
+        self._chunks_per_tick = config.chunks_per_tick
+        self._query_buckets = PeerBuckets(config.peer_queries_per_s, config.peer_query_burst,
+                                          max_peers)
+        self._queries_left = config.queries_per_tick
         self._chunks = ChunkBuilder(store, config.max_message_bytes, config.share_images)
         self._requests_per_tick = requests_per_tick
         self._requests_left = requests_per_tick
@@ -174,6 +177,7 @@ class Exchange:
         """
         self._vector = None
         self._requests_left = self._requests_per_tick
+        self._queries_left = self._config.queries_per_tick
         try:
             messages = self._transport.poll(timeout_s)
         except Exception as error:  # a broken link must never stop the caller
@@ -224,7 +228,7 @@ class Exchange:
                 if codec.chunk_recipient(opened.body) == self.robot_id:  # others': skip decoding
                     self._on_chunk(opened.sender, codec.decode_sync_chunk(opened.body), now)
             elif opened.kind == codec.QUERY:
-                self._on_query(opened.sender, codec.decode_query(opened.body))
+                self._on_query(opened.sender, codec.decode_query(opened.body), now)
             elif opened.kind == codec.ANSWER:
                 pass  # answers are for base stations
             else:
@@ -279,23 +283,39 @@ class Exchange:
     def _on_sync_request(self, sender: str, request: codec.SyncRequest, now: float) -> None:
         if request.to != self.robot_id:
             return
-        self._outbound.pop(sender, None)
+        session = self._outbound.get(sender)
+        if session is not None:  # asked again: resume from what it now holds, same turn
+            session.cursor = dict(request.vector)
+            return
         self._outbound[sender] = _Outbound(cursor=dict(request.vector), started=now)
         while len(self._outbound) > self._max_peers:
             self._outbound.popitem(last=False)
         self.stats.syncs_served += 1
 
     def _serve(self, now: float) -> None:
+        """Stream chunks round-robin over the sync sessions, at most ``peer_chunks_per_tick``
+        per peer and ``chunks_per_tick`` in all; peers served go to the back of the queue."""
         budget = self._chunks_per_tick
-        for peer in list(self._outbound):
-            while budget > 0 and peer in self._outbound:
-                session = self._outbound[peer]
-                body, last = self._chunks.next_chunk(peer, session.cursor)
+        served: dict[str, int] = {}
+        progress = True
+        while budget > 0 and progress:
+            progress = False
+            for peer in list(self._outbound):
+                if budget <= 0:
+                    break
+                if served.get(peer, 0) >= self._config.peer_chunks_per_tick:
+                    continue
+                body, last = self._chunks.next_chunk(peer, self._outbound[peer].cursor)
                 budget -= 1
+                served[peer] = served.get(peer, 0) + 1
+                progress = True
                 if body is not None and self._send(codec.SYNC_CHUNK, body):
                     self.stats.chunks_sent += 1
                 if last or body is None:
                     del self._outbound[peer]
+        for peer in served:
+            if peer in self._outbound:
+                self._outbound.move_to_end(peer)
 
     # --- receiving a sync -----------------------------------------------------------------
 
@@ -356,10 +376,18 @@ class Exchange:
 
     # --- queries from a base station ------------------------------------------------------
 
-    def _on_query(self, sender: str, query: codec.Query) -> None:
-        """Answer a base station; thumbnails only when shared and when they fit a message."""
+    def _on_query(self, sender: str, query: codec.Query, now: float) -> None:
+        """Answer a base station; thumbnails only when shared and when they fit a message.
+
+        Within the sender's query budget and the tick's total (see :mod:`.budgets`); a query
+        over either is dropped and counted (``dropped["query_budget"]``).
+        """
         if self._query_handler is None:
             return
+        if self._queries_left <= 0 or not self._query_buckets.take(sender, now):
+            self.stats.drop("query_budget")
+            return
+        self._queries_left -= 1
         try:
             results = self._query_handler(query.text, query.k)
         except Exception as error:  # a failing query must never stop the exchange
