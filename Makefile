@@ -92,3 +92,8 @@ clean:
 FUZZ_SECONDS ?= 40
 fuzz: install
 	$(BIN)/python -m tests.fuzz --seconds $(FUZZ_SECONDS)
+
+# Fault injection in the HIL (hil/runner/chaos.py): the chaos scenario with a serial line cut, a
+# frozen camera, a radio partition and a SIGKILLed daemon; prints one table (a few minutes).
+chaos: install
+	$(BIN)/tdsp hil chaos --out out/chaos --no-progress

@@ -19,6 +19,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     _run_options(demo, default_out="out/demo")
     demo.set_defaults(func=demo_command, scenario=DEMO_SCENARIO)
+    chaos = subparsers.add_parser(
+        "chaos", help="the chaos scenario with a fixed set of faults; prints their table")
+    chaos.add_argument("--out", default="out/chaos", help="output directory")
+    chaos.add_argument("--detector", default="fp32", help="int8 (prepared), fp32 or a model path")
+    chaos.add_argument("--no-progress", action="store_true", help="no progress bar")
+    chaos.set_defaults(func=chaos_command)
 
 
 def _run_options(parser: argparse.ArgumentParser, default_out: str | None) -> None:
@@ -39,6 +45,10 @@ def _run_options(parser: argparse.ArgumentParser, default_out: str | None) -> No
     parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                         help="override a robot configuration key (repeatable), e.g. "
                         "clustering.hybrid_threshold=1.1")
+    parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
+                        help="inject a fault (repeatable): kill:R@T, unplug:R@T+D, "
+                        "stall:R@T+D, partition:R1,R2@T+D (simulated seconds); see "
+                        "hil/runner/fault_spec.py")
 
 
 def _request(args: argparse.Namespace):  # noqa: ANN202
@@ -55,6 +65,7 @@ def _request(args: argparse.Namespace):  # noqa: ANN202
         out=Path(args.out),
         progress=not args.no_progress,
         overrides=tuple(args.set),
+        faults=tuple(args.fault),
     )
 
 
@@ -72,3 +83,12 @@ def run_command(args: argparse.Namespace) -> int:
 
 def demo_command(args: argparse.Namespace) -> int:
     return run_command(args)
+
+
+def chaos_command(args: argparse.Namespace) -> int:
+    from hil.runner.chaos import fault_rows, format_table, run_chaos
+
+    metrics = run_chaos(Path(args.out), args.detector, progress=not args.no_progress)
+    print(format_table(metrics["faults"]))
+    print(f"metrics: {Path(args.out) / 'metrics.json'}")
+    return 0 if all(row[2] == "yes" for row in fault_rows(metrics["faults"])) else 1

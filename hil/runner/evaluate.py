@@ -87,6 +87,8 @@ def evaluate_run(result: RunResult) -> dict[str, Any]:
         "swarm": average_figures(rows),
         "peak_rss_total_bytes": int(result.peak_rss.total),
     }
+    if result.request.faults:
+        metrics["faults"] = result.faults
     write_json(out / "metrics.json", metrics)
     with (out / "observations.jsonl").open("w") as handle:
         for row in observation_rows:

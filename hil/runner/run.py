@@ -22,10 +22,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hil.runner.fault_spec import parse_fault
+from hil.runner.faults import FaultInjector
 from hil.runner.methods import METHODS, parse_overrides, robot_config
 from hil.wiring.server import WorldServer
 from hil.world.scenario import Scenario, load_scenario, with_overrides
 from hil.world.simulation import World
+from robot_runtime.config import DaemonConfig
 from robot_runtime.errors import ConfigError, LinkError
 
 logger = logging.getLogger(__name__)
@@ -45,6 +48,7 @@ class RunRequest:
     out: Path = Path("out/run")
     progress: bool = True
     overrides: tuple[str, ...] = ()  # robot configuration, SECTION.KEY=VALUE
+    faults: tuple[str, ...] = ()  # --fault specs (hil/runner/fault_spec.py)
 
 
 @dataclass
@@ -58,6 +62,7 @@ class RunResult:
     out: Path
     peak_rss: RssPeaks = field(default_factory=lambda: RssPeaks())
     radio: dict[str, Any] = field(default_factory=dict)
+    faults: list[dict[str, Any]] = field(default_factory=list)  # one record per --fault
 
 
 @dataclass
@@ -96,12 +101,20 @@ def run_hil(request: RunRequest) -> RunResult:
     out.mkdir(parents=True, exist_ok=True)
     runtime = Path(tempfile.mkdtemp(prefix="tdsp-hil-"))  # short paths for Unix sockets
     world = World(scenario, seed=seed)
+    faults = [parse_fault(spec, tuple(world.robot_ids)) for spec in request.faults]
     socket_path = runtime / "world.sock"
     processes: dict[int, subprocess.Popen[bytes]] = {}
     peak = RssPeaks()
+    injector = FaultInjector(faults, processes, lambda rid: _spawn(out / "robots" / f"r{rid}"),
+                             lambda rid: out / "robots" / f"r{rid}" / DaemonConfig().store.path)
+    progress = _progress(request, duration, processes, peak)
+
+    def on_round(server: WorldServer) -> None:
+        injector.on_round(server)
+        progress(server)
+
     with (out / "gt.jsonl").open("w") as gt_log:
-        server = WorldServer(world, socket_path, gt_log, duration,
-                             on_round=_progress(request, duration, processes, peak))
+        server = WorldServer(world, socket_path, gt_log, duration, on_round=on_round)
         try:
             for rid in world.robot_ids:
                 processes[rid] = _start_daemon(request, scenario, seed, rid, out, runtime, server)
@@ -121,7 +134,8 @@ def run_hil(request: RunRequest) -> RunResult:
     stats = server.radio.stats
     return RunResult(scenario, request, seed, world.t, wall, list(world.robot_ids), out, peak,
                      {"sent_bytes": stats.sent_bytes, "delivered_bytes": stats.delivered_bytes,
-                      "lost": stats.lost, "dropped_queue": stats.dropped_queue})
+                      "lost": stats.lost, "dropped_queue": stats.dropped_queue},
+                     injector.report())
 
 
 def _start_daemon(request: RunRequest, scenario: Scenario, seed: int, rid: int, out: Path,
@@ -141,12 +155,17 @@ def _start_daemon(request: RunRequest, scenario: Scenario, seed: int, rid: int, 
         query_socket=runtime / f"r{rid}.sock", detector=request.detector,
         input_size=request.input_size, fps=scenario.camera.fps,
         overrides=parse_overrides(request.overrides))
-    path = data_dir / "robot.toml"
-    path.write_text(config)
+    (data_dir / "robot.toml").write_text(config)
+    return _spawn(data_dir)
+
+
+def _spawn(data_dir: Path) -> subprocess.Popen[bytes]:
+    """Start (or, after a kill fault, restart) the daemon of ``data_dir``; its log appends."""
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONHASHSEED": "0"}
-    log = (data_dir / "daemon.log").open("wb")
+    log = (data_dir / "daemon.log").open("ab")
     return subprocess.Popen([sys.executable, "-m", "robot_runtime.cli", "--log-level", "INFO",
-                             "run", "--config", str(path)], stdout=log, stderr=log, env=env)
+                             "run", "--config", str(data_dir / "robot.toml")],
+                            stdout=log, stderr=log, env=env)
 
 
 def _wait(processes: dict[int, subprocess.Popen[bytes]]) -> None:

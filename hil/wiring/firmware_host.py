@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import time
 import tty
+from collections import deque
 from collections.abc import Sequence
 
 from firmware_bridge.firmware import FirmwareCore, FirmwareSettings
@@ -38,6 +39,10 @@ class PtyFirmware:
         self._pending = bytearray()
         self._credit_t = time.monotonic()
         self.dropped_output = 0
+        # A fault of the HIL (``unplug``): no byte crosses the line either way, as with a cut
+        # cable; the firmware keeps running and its watchdog stops the motors.
+        self.unplugged = False
+        self.watchdog_trip_times: deque[float] = deque(maxlen=64)  # [monotonic s]
 
     def fileno(self) -> int:
         return self.master
@@ -49,17 +54,34 @@ class PtyFirmware:
             return
         except OSError:
             return  # EIO: no process has the slave open right now
+        if self.unplugged:
+            return
         self._queue(self.core.receive(data, time.monotonic()))
 
     def tick(self) -> None:
         """Watchdog and acknowledgements on the wall clock, then drain at the line rate."""
+        trips = self.core.watchdog_trips
         self._queue(self.core.tick(time.monotonic()))
+        if self.core.watchdog_trips != trips:
+            self.watchdog_trip_times.append(time.monotonic())
         self._drain()
+
+    def unplug(self) -> None:
+        """Cut the line: pending output is lost, nothing is read or written until replug."""
+        self.unplugged = True
+        self._pending.clear()
+        self.core.unplugged(time.monotonic())
+
+    def replug(self) -> None:
+        self.unplugged = False
+        self._credit_t = time.monotonic()
 
     def publish_round(
         self, odometry: Sequence[float], ranges: Sequence[float], bearings: Sequence[float]
     ) -> None:
         """One ODOMETRY and one PROXIMITY for this round (nothing before a handshake)."""
+        if self.unplugged:
+            return
         x, y, theta, v, w = odometry
         self._queue(self.core.publish(Odometry(x, y, theta, v, w)))
         beams = tuple(
@@ -82,7 +104,7 @@ class PtyFirmware:
         return self.core.counters["Hello"]
 
     def _queue(self, data: bytes) -> None:
-        if not data:
+        if not data or self.unplugged:
             return
         if len(self._pending) + len(data) > OUTPUT_LIMIT:
             self.dropped_output += len(data)

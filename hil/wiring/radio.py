@@ -37,6 +37,7 @@ class Radio:
         self._rng = rng
         self._queues: dict[int, deque[tuple[str, bytes]]] = {}
         self.stats = RadioStats()
+        self.cut: set[frozenset[int]] = set()  # robot pairs out of contact (a partition fault)
 
     def send(self, sender: int, channel: str, payload: bytes) -> None:
         queue = self._queues.setdefault(sender, deque(maxlen=QUEUE_MESSAGES))
@@ -60,7 +61,7 @@ class Radio:
                     continue
                 sx, sy = positions[sender]
                 for receiver in sorted(positions):
-                    if receiver == sender:
+                    if receiver == sender or frozenset((sender, receiver)) in self.cut:
                         continue
                     rx, ry = positions[receiver]
                     if math.hypot(rx - sx, ry - sy) > self._range:

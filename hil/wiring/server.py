@@ -44,6 +44,9 @@ class RobotLinks:
     waiting: bool = False  # asked for the next frame
     dead: bool = False  # its camera link dropped: the world goes on without it
     frames: int = 0
+    hellos: int = 0  # camera connections (a restarted daemon connects again)
+    requests: int = 0  # frames asked for since its last camera connection
+    first_request_at: float = 0.0  # when it first asked since connecting [monotonic s]
 
 
 @dataclass
@@ -91,6 +94,8 @@ class WorldServer:
         self._unassigned: list[MessageSocket] = []
         self.stats = RoundStats()
         self.round = 0
+        self.frozen: set[int] = set()  # robots whose camera repeats its last image (stall fault)
+        self._last_rendered: dict[int, Any] = {}
         n_beams = scenario.base.proximity_beams
         self._bearings = [
             math.remainder(2 * math.pi * k / n_beams, 2 * math.pi) for k in range(n_beams)
@@ -182,7 +187,11 @@ class WorldServer:
             if kind == "hello":
                 kind, data = self._hello(sock, conn, message)
             elif kind == "camera" and message.get("op") == "next":
-                self.robots[data].waiting = True
+                links = self.robots[data]
+                links.waiting = True
+                links.requests += 1
+                if links.requests == 1:
+                    links.first_request_at = time.monotonic()
             elif kind == "radio" and message.get("op") == "send":
                 payload = message.get("p")
                 if isinstance(payload, bytes):
@@ -204,9 +213,12 @@ class WorldServer:
         if rid not in self.robots or role not in ("camera", "radio"):
             logger.warning("bad hello %r", message)
             return "hello", conn
-        setattr(self.robots[rid], role, conn)
+        links = self.robots[rid]
+        setattr(links, role, conn)
         self._selector.modify(sock, selectors.EVENT_READ, (role, rid))
         if role == "camera":
+            links.dead, links.waiting, links.requests = False, False, 0
+            links.hellos += 1
             self._reply(
                 conn,
                 {
@@ -243,7 +255,11 @@ class WorldServer:
         snapshot = self.world.snapshot()
         render_start = time.perf_counter()
         for rid, links in self.robots.items():
-            rendered = self.renderer.render(snapshot, rid)
+            if rid in self.frozen and rid in self._last_rendered:
+                rendered = self._last_rendered[rid]  # a frozen camera: the same image again
+            else:
+                rendered = self.renderer.render(snapshot, rid)
+                self._last_rendered[rid] = rendered
             links.waiting = False
             if links.camera is None:
                 continue
