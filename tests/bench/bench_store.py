@@ -135,6 +135,13 @@ def _full_store(root: Path) -> tuple[float, float, float]:
     return load_ms, evict_ms, idle_ms
 
 
+def _open_checked_ms(path: Path) -> tuple[float, float]:
+    """ms of ``Store.open`` on an existing store (its ``quick_check`` included), and its MB."""
+    start = time.perf_counter()
+    Store.open(path, StoreConfig(enforce_every=1_000_000), "r1").close()
+    return (time.perf_counter() - start) * 1e3, path.stat().st_size / 1e6
+
+
 def run() -> list[tuple[str, float, str, str]]:
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
@@ -171,4 +178,7 @@ def run() -> list[tuple[str, float, str, str]]:
             ("enforce_bounds, 5,000 clusters, evicting 1", evict_ms, "ms", "-"),
             ("enforce_bounds, 5,000 clusters, nothing to do", idle_ms, "ms", "-"),
         ]
+        open_ms, megabytes = _open_checked_ms(root / "full.sqlite")
+        rows.append((f"open with quick_check, 5,000 clusters ({megabytes:.0f} MB)", open_ms, "ms",
+                     "-"))
     return rows
