@@ -16,7 +16,13 @@ from robot_runtime.types import Description, Detection, Frame
 
 class Clock(Protocol):
     def now(self) -> float:
-        """Monotonic time [s]."""
+        """Monotonic time [s]: durations only (timeouts, periods, latency)."""
+        ...
+
+
+class SharedClock(Protocol):
+    def now(self) -> float:
+        """Shared time [s since the Unix epoch] (wall or ROS time): what is stored or sent."""
         ...
 
 

@@ -1,7 +1,8 @@
 """Value types that cross stage boundaries. Pure: standard library and numpy only.
 
 Conventions: images are ``(H, W, 3)`` uint8 BGR arrays (OpenCV order); boxes are
-``(x1, y1, x2, y2)`` floats in pixels of the full frame; times are seconds on the injected clock;
+``(x1, y1, x2, y2)`` floats in pixels of the full frame; times are seconds on the injected clock
+(observation, cluster and merge times on the shared clock, see :mod:`robot_runtime.clock`);
 embeddings are float32 and L2-normalized.
 """
 
@@ -18,11 +19,17 @@ Box = tuple[float, float, float, float]
 
 @dataclass(frozen=True, slots=True)
 class Frame:
-    """One camera image. ``index`` counts frames of this source from 0; ``t`` is capture time."""
+    """One camera image. ``index`` counts frames of this source from 0; ``t`` is capture time.
+
+    ``t`` is on the monotonic clock (durations: tracking, key-frame intervals). ``stamp`` is the
+    capture time on the shared clock [s since the epoch] when the source knows it (the HIL
+    world sends each robot's own skewed clock); ``None`` otherwise.
+    """
 
     image: np.ndarray
     t: float
     index: int
+    stamp: float | None = None
 
 
 @dataclass(frozen=True, slots=True)

@@ -30,7 +30,7 @@ class ClusterUsage:
     """
 
     cluster_id: str
-    last_seen: float  # [s] on the store's clock
+    last_seen: float  # [s since the epoch] on the shared clock (a peer's may be ahead of ours)
     member_count: int
     kept_bytes: int
 
@@ -88,7 +88,10 @@ def diverse_subset(
 
 
 def eviction_priority(usage: ClusterUsage, now: float) -> float:
-    """Higher goes first: staleness [s] over sqrt(member count); ties broken by fewer members."""
+    """Higher goes first: staleness [s] over sqrt(member count); ties broken by fewer members.
+
+    A ``last_seen`` ahead of ``now`` (a peer whose clock is ahead of ours) is not stale.
+    """
     staleness = max(0.0, now - usage.last_seen)
     return staleness / math.sqrt(max(1, usage.member_count))
 
@@ -107,7 +110,8 @@ def plan_cluster_eviction(
         clusters: every live cluster.
         max_clusters: keep at most this many clusters.
         bytes_to_free: evict until the evicted clusters' ``kept_bytes`` sum to at least this.
-        now: current store time [s] (the newest ``last_seen`` is a good, deterministic choice).
+        now: the shared clock now [s], from the store's injected clock. Not the newest
+            ``last_seen``: that may be a peer's, and clocks differ.
         protect: cluster ids never evicted (e.g. the ones being written right now).
 
     Returns:

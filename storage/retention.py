@@ -42,16 +42,21 @@ def apply_bounds(
     conn: sqlite3.Connection,
     config: StoreConfig,
     transaction: Transaction,
+    now: float,
     protect: frozenset[str] = frozenset(),
 ) -> EvictionReport:
-    """Trim over-full clusters, drop surplus thumbnails, evict clusters, prune merge history."""
+    """Trim over-full clusters, drop surplus thumbnails, evict clusters, prune merge history.
+
+    Args:
+        now: the shared clock now [s since the epoch], the reference of clusters' staleness.
+    """
     before = used_bytes(conn)
     with transaction("trim clusters") as tx:
         trimmed = _trim_clusters(tx, config.max_observations_per_cluster)
     with transaction("drop thumbnails") as tx:
         thumbs = _drop_thumbnails(tx, config.thumbnails_per_cluster)
     with transaction("evict clusters") as tx:
-        evicted = _evict_clusters(tx, config, protect)
+        evicted = _evict_clusters(tx, config, now, protect)
     with transaction("prune merges") as tx:
         pruned = _prune_merges(tx, config.max_merges)
     pages = conn.execute("PRAGMA page_count").fetchone()[0]
@@ -124,7 +129,7 @@ def _drop_thumbnails(conn: sqlite3.Connection, keep: int) -> int:
 
 
 def _evict_clusters(
-    conn: sqlite3.Connection, config: StoreConfig, protect: frozenset[str]
+    conn: sqlite3.Connection, config: StoreConfig, now: float, protect: frozenset[str]
 ) -> list[str]:
     """Evict whole clusters, stalest small ones first, when over the cluster or byte bound."""
     count = conn.execute("SELECT count(*) FROM clusters").fetchone()[0]
@@ -142,7 +147,6 @@ def _evict_clusters(
         total_kept = sum(u.kept_bytes for u in usage)
         # page bytes -> the policy's kept-bytes estimate (indexes and page slack included)
         bytes_to_free = int(max(0, used - target) * total_kept / max(1, used))
-    now = max((u.last_seen for u in usage), default=0.0)
     doomed = plan_cluster_eviction(
         usage,
         max_clusters=config.max_clusters,

@@ -19,6 +19,7 @@ import fcntl
 import logging
 import os
 import sqlite3
+import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -92,10 +93,12 @@ class Store(StoreReader):
     """The single writer of a robot's store; also offers every :class:`StoreReader` method."""
 
     def __init__(
-        self, conn: sqlite3.Connection, path: Path, config: StoreConfig, robot_id: str
+        self, conn: sqlite3.Connection, path: Path, config: StoreConfig, robot_id: str,
+        clock: Callable[[], float] = time.time,
     ) -> None:
         super().__init__(conn, path)
         self._config = config
+        self._clock = clock
         self._robot_id = robot_id
         self._next_seq = 1
         self._since_enforce = 0
@@ -109,8 +112,12 @@ class Store(StoreReader):
     # ---- lifecycle -----------------------------------------------------------------------
 
     @classmethod
-    def open(cls, path: str | Path, config: StoreConfig, robot_id: str) -> Store:
+    def open(cls, path: str | Path, config: StoreConfig, robot_id: str,
+             clock: Callable[[], float] = time.time) -> Store:
         """Open or create the store as its writer, checking it and applying pending migrations.
+
+        ``clock`` is the shared clock [s since the epoch] that stamps what is stored; retention
+        takes its "now" from it (never from the newest ``last_seen``, which may be a peer's).
 
         A damaged file (see :mod:`storage.recovery`) is refused, or with
         ``config.on_corrupt = "quarantine"`` renamed aside and replaced by an empty store.
@@ -122,15 +129,16 @@ class Store(StoreReader):
         """
         path = Path(path)
         try:
-            return cls._open_checked(path, config, robot_id)
+            return cls._open_checked(path, config, robot_id, clock)
         except CorruptStoreError:
             if config.on_corrupt != "quarantine":
                 raise
             quarantine(path)
-            return cls._open_checked(path, config, robot_id)
+            return cls._open_checked(path, config, robot_id, clock)
 
     @classmethod
-    def _open_checked(cls, path: Path, config: StoreConfig, robot_id: str) -> Store:
+    def _open_checked(cls, path: Path, config: StoreConfig, robot_id: str,
+                      clock: Callable[[], float]) -> Store:
         if not robot_id:
             raise StoreError("robot_id must not be empty")
         check_header(path)
@@ -145,7 +153,7 @@ class Store(StoreReader):
         except sqlite3.Error as error:
             os.close(lock_fd)
             raise StoreError(f"{path}: cannot open: {error}") from None
-        store = cls(conn, path, config, robot_id)
+        store = cls(conn, path, config, robot_id, clock)
         store._lock_fd = lock_fd
         try:
             if existing:  # before any pragma: even setting auto_vacuum writes the header
@@ -412,12 +420,32 @@ class Store(StoreReader):
         with self._lock:
             try:
                 report = apply_bounds(
-                    self._conn, self._config, self._transaction, frozenset(protect)
+                    self._conn, self._config, self._transaction, self._clock(), frozenset(protect)
                 )
             except sqlite3.Error as error:
                 raise StoreError(f"{self._path}: enforce_bounds failed: {error}") from None
             self._evicted.extend(report.evicted_ids)
         return report
+
+    def rebase(self, step_s: float) -> None:
+        """Move every stored time by ``step_s`` [s] onto a stepped shared clock's new base.
+
+        Called by the writer when :class:`robot_runtime.clock.TimeBase` saw the shared clock
+        step (an NTP jump): observation and merge times and clusters' first/last seen all move
+        by the same amount in one transaction, so their order and their ages relative to the
+        clock are what they were before the step, and the step evicts nothing.
+        """
+        if step_s == 0.0:
+            return
+
+        def body(conn: sqlite3.Connection) -> None:
+            conn.execute("UPDATE observations SET t = t + ?", (step_s,))
+            conn.execute("UPDATE merges SET t = t + ?", (step_s,))
+            conn.execute("UPDATE clusters SET first_seen = first_seen + ?, "
+                         "last_seen = last_seen + ?", (step_s, step_s))
+
+        self._write("rebase", body)
+        logger.warning("%s: stored times moved by %+.3f s (shared clock step)", self._path, step_s)
 
     def take_evicted(self) -> list[str]:
         """Cluster ids evicted since the last call (also by automatic passes), oldest first.

@@ -49,6 +49,7 @@ class _Stream:
         self.rng = rng
         self.thumbnail = bytes(rng.integers(0, 256, 3_000, dtype=np.uint8))
         self.attributes = PersonAttributes(upper_type="t-shirt", upper_color="green")
+        self.now = 0.0  # the shared clock of the stream: the newest observation's time [s]
 
     def batch(self, store: Store, size: int) -> list[tuple[Observation, str]]:
         picks = self.rng.integers(0, len(self.bank), size)
@@ -71,14 +72,15 @@ class _Stream:
                 thumbnail=self.thumbnail if seq % 10 == 0 else None,
             )
             items.append((obs, f"r1:c{cluster}"))
+            self.now = obs.t
         return items
 
 
 @pytest.mark.slow
 def test_million_observations_keep_size_and_memory_flat(tmp_path: Path) -> None:
     path = tmp_path / "soak.sqlite"
-    store = Store.open(path, CONFIG, "r1")
     stream = _Stream()
+    store = Store.open(path, CONFIG, "r1", clock=lambda: stream.now)
     samples: list[tuple[int, int, int, int]] = []  # (observations, db, WAL, RSS bytes)
     for done in range(BATCH, TOTAL + 1, BATCH):
         store.add_observations(stream.batch(store, BATCH))

@@ -3,7 +3,8 @@
 The protocol is in :mod:`hil.wiring` (this module only speaks it: the robot never imports the
 harness). Each :meth:`SimCamera.read` asks for the next frame, which also tells the world this
 robot is done with the previous one: in lock-step runs the world advances when every robot has
-asked. Frames arrive as JPEG, like a compressed camera stream.
+asked. Frames arrive as JPEG, like a compressed camera stream, with ``t`` (the robot's monotonic
+time) and ``stamp`` (its own shared clock, with the offset, drift and steps the run gives it).
 """
 
 from __future__ import annotations
@@ -49,7 +50,9 @@ class SimCamera:
         if image is None:
             self.frames_decoded_badly += 1
             return None
-        return Frame(image=image, t=float(message["t"]), index=int(message["index"]))
+        stamp = message.get("stamp")
+        return Frame(image=image, t=float(message["t"]), index=int(message["index"]),
+                     stamp=float(stamp) if isinstance(stamp, int | float) else None)
 
     def stats(self) -> dict[str, int]:
         return {"frames_decoded_badly": self.frames_decoded_badly}

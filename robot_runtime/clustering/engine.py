@@ -283,6 +283,16 @@ class ClusterEngine:
         victim = min(self._clusters.values(), key=lambda s: (s.member_count >= 3, s.last_seen))
         self.drop(victim.cluster_id)
 
+    def rebase(self, step_s: float) -> None:
+        """Move every time held by ``step_s`` [s] (the shared clock stepped; see
+        :meth:`storage.store.Store.rebase`): first/last seen, pending summaries, consolidation."""
+        for state in self._clusters.values():
+            state.first_seen += step_s
+            state.last_seen += step_s
+        self._dirty = {cluster_id: t + step_s for cluster_id, t in self._dirty.items()}
+        if self._last_consolidation is not None:
+            self._last_consolidation += step_s
+
     def drop(self, cluster_id: str) -> None:
         """Forget a cluster (e.g. evicted by the store)."""
         state = self._clusters.pop(cluster_id, None)

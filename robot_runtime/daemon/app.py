@@ -14,6 +14,11 @@ Two schedulings (``pipeline.scheduling``):
   exploration loop and the link's heartbeat have threads of their own.
 - ``lockstep`` (the HIL): one loop handles each frame completely (control, perception, identity,
   exchange) before asking for the next, with time taken from the frames, so a run repeats.
+
+Two clocks (:mod:`robot_runtime.clock`): durations on the monotonic clock; what is stored or sent
+on the shared clock through one :class:`~robot_runtime.clock.TimeBase` (``self.time``): the wall
+clock in ``threads`` scheduling, the frames' ``stamp`` (each robot's own skewed clock, served by
+the HIL world) in ``lockstep``.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from robot_runtime.clock import MonotonicClock, TimeBase, WallClock
 from robot_runtime.config import DaemonConfig
 from robot_runtime.daemon.memory import TRIM_PERIOD_S, limit_malloc_arenas, release_free_memory
 from robot_runtime.daemon.notify import SystemdNotifier, watchdog_period_s
@@ -52,8 +58,9 @@ class App:
         self._started: list[Step] = []
         self._threads: list[threading.Thread] = []
         self._alive: dict[str, float] = {}  # loop name -> its last iteration [monotonic s]
-        self._now: Callable[[], float] = time.monotonic
         self._frame_t = 0.0
+        self._frame_stamp: float | None = None
+        self.time = self._timebase(config.pipeline.scheduling)
         self.store: Any = None
         self.identity: Any = None
         self.perception: FramePerception | None = None
@@ -65,6 +72,15 @@ class App:
         self.query_server: Any = None
         self.query_service: Any = None
         self.error: BaseException | None = None
+
+    def _timebase(self, scheduling: str) -> TimeBase:
+        """The shared clock: the wall clock on a robot; in lock-step runs the frames' stamps
+        (their time when a world sends none), with the frames' time as the monotonic clock."""
+        if scheduling == "lockstep":
+            return TimeBase(
+                lambda: self._frame_t if self._frame_stamp is None else self._frame_stamp,
+                lambda: self._frame_t)
+        return TimeBase(WallClock().now, MonotonicClock().now)
 
     # --- lifecycle ------------------------------------------------------------------------
 
@@ -141,17 +157,17 @@ class App:
 
         self.data_dir.mkdir(parents=True, exist_ok=True)
         self.store = Store.open(self.data_dir / self.config.store.path, self.config.store,
-                                self.robot_id)
+                                self.robot_id, clock=self.time.last)
 
     def _close_store(self) -> None:
         if self.identity is not None:
-            self.identity.flush(self._now())
+            self.identity.flush()
         self.store.close()
 
     def _load_models(self) -> None:
         from robot_runtime.daemon.components import build_detector, build_identity
 
-        self.identity = build_identity(self.config, self.store, self.status)
+        self.identity = build_identity(self.config, self.store, self.status, self.time)
         self._detector = build_detector(self.config)
 
     def _open_base(self) -> None:
@@ -201,7 +217,7 @@ class App:
         from robot_runtime.daemon.components import query_answers
         from robot_runtime.daemon.swarm_link import SwarmSink, build_exchange
 
-        sink = SwarmSink(self.store, self.identity.engine, lambda: self._now(), self.status)
+        sink = SwarmSink(self.store, self.identity.engine, self.identity.now, self.status)
         self.exchange = build_exchange(
             self.config.exchange, self.robot_id, self.data_dir, self.store, sink, self._pose,
             query_answers(self.query_service))
@@ -220,7 +236,6 @@ class App:
     def _lockstep_loop(self) -> None:
         from robot_runtime.daemon.loops import lockstep_round
 
-        self._now = lambda: self._frame_t
         while not self.stop_event.is_set():
             lockstep_round(self)
 

@@ -7,6 +7,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from robot_runtime.clock import TimeBase
 from robot_runtime.clustering.engine import ClusterEngine
 from robot_runtime.config import DaemonConfig
 from robot_runtime.daemon.identity import IdentityStage
@@ -21,10 +22,12 @@ def build_detector(config: DaemonConfig) -> Detector:
     return OnnxDetector.from_config(config.detector)
 
 
-def build_identity(config: DaemonConfig, store: Store, status: DaemonStatus) -> IdentityStage:
+def build_identity(config: DaemonConfig, store: Store, status: DaemonStatus,
+                   timebase: TimeBase | None = None) -> IdentityStage:
     """Describer, embedder(s) and clustering engine (warmed up), state rebuilt from the store.
 
     With ``pipeline.embedding = "visual"`` the ``[visual]`` crop embedder is built too (ve-sp).
+    ``timebase`` stamps what is stored (the wall clock when None).
     """
     from robot_runtime.perception.describers import build_describer
     from robot_runtime.perception.embedder import MiniLmEmbedder
@@ -43,7 +46,7 @@ def build_identity(config: DaemonConfig, store: Store, status: DaemonStatus) -> 
     records = store.clusters()
     engine.load(records, {r.cluster_id: store.members(r.cluster_id) for r in records})
     return IdentityStage(config.robot.id, config.pipeline, store, engine, describer, embedder,
-                         status, config.store.max_thumbnail_bytes, visual)
+                         status, config.store.max_thumbnail_bytes, visual, timebase)
 
 
 def query_socket_path(config: DaemonConfig) -> Path:

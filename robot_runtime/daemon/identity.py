@@ -3,6 +3,10 @@
 One instance, used from one thread (the identity worker in threads mode, the main loop in
 lock-step mode): it owns the clustering engine's in-memory state and is the store's one writer,
 so every clustering step (observation, changed clusters, merges) is one transaction.
+
+Times: a crop's capture time is monotonic; the observation stores it on the shared clock
+(:class:`~robot_runtime.clock.TimeBase`). When that clock steps, the stage moves the store's and
+the engine's times onto the new base before it stamps anything else (:meth:`IdentityStage.now`).
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
+from robot_runtime.clock import TimeBase
 from robot_runtime.clustering.engine import ClusterEngine
 from robot_runtime.config.pipeline import PipelineConfig
 from robot_runtime.daemon.status import DaemonStatus
@@ -54,11 +59,13 @@ class IdentityStage:
         visual: the crop embedder when ``pipeline.embedding = "visual"`` (ve-sp): the
             observation's embedding is then its crop's visual embedding ``(D_v,)``, while the
             describer still runs (summaries and text queries need the text).
+        timebase: stamps on the shared clock; the wall clock (``time.time``) when None.
     """
 
     def __init__(self, robot_id: str, config: PipelineConfig, store: Store, engine: ClusterEngine,
                  describer: Describer, embedder: Embedder, status: DaemonStatus,
-                 max_thumbnail_bytes: int, visual: CropEmbedder | None = None) -> None:
+                 max_thumbnail_bytes: int, visual: CropEmbedder | None = None,
+                 timebase: TimeBase | None = None) -> None:
         self.robot_id = robot_id
         self._config = config
         self.store = store
@@ -68,6 +75,21 @@ class IdentityStage:
         self._status = status
         self._max_thumbnail = max_thumbnail_bytes
         self._visual = visual
+        self.time = timebase or TimeBase(time.time, time.monotonic)
+
+    def now(self) -> float:
+        """The shared time now [s]; after a step of the shared clock, the store and the engine
+        are first moved onto its new base (so a step neither ages nor reorders them)."""
+        t = self.time.now()
+        self._follow_steps()
+        return t
+
+    def _follow_steps(self) -> None:
+        step = self.time.take_steps()
+        if step:
+            self.store.rebase(step)
+            self.engine.rebase(step)
+            self._status.count("clock_steps")
 
     def observe(self, crop: Crop, co_visible: frozenset[int]) -> Observation | None:
         """Describe, embed, cluster and store one crop; None if the crop was unusable."""
@@ -84,10 +106,12 @@ class IdentityStage:
         else:
             embedding = self.embedder.embed([description.text])[0]
         embedded = time.perf_counter()
+        stamp = self.time.stamp(crop.t)
+        self._follow_steps()
         seq = self.store.next_seq()
         obs = Observation(
             obs_id=f"{self.robot_id}:{seq}", origin=self.robot_id, seq=seq,
-            track_id=crop.track_id, t=crop.t, frame=crop.frame, box=crop.box,
+            track_id=crop.track_id, t=stamp, frame=crop.frame, box=crop.box,
             text=description.text, attributes=description.attributes, embedding=embedding,
             confidence=description.confidence,
             thumbnail=encode_thumbnail(crop.image, self._config.thumbnail_height_px,
@@ -106,9 +130,9 @@ class IdentityStage:
             self._status.count("describer_fallbacks")
         return obs
 
-    def tick(self, now: float) -> None:
+    def tick(self) -> None:
         """Periodic work: debounced summaries, consolidation, and forgetting evicted clusters."""
-        update = self.engine.tick(now)
+        update = self.engine.tick(self.now())
         self.persist(update.changed, update.merges)
         for cluster_id in self.store.take_evicted():
             self.engine.drop(cluster_id)
@@ -117,6 +141,6 @@ class IdentityStage:
         if changed or merges:
             self.store.commit(clusters=changed, merges=merges)
 
-    def flush(self, now: float) -> None:
+    def flush(self) -> None:
         """Write every pending summary (before shutdown)."""
-        self.persist(self.engine.flush(now), ())
+        self.persist(self.engine.flush(self.now()), ())

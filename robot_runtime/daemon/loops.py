@@ -55,7 +55,7 @@ def identity_loop(app: App) -> None:
         now = time.monotonic()
         if crop is not None:
             app.identity.observe(crop, app.perception.co_visible(crop))
-        app.identity.tick(now)
+        app.identity.tick()
         if app.exchange is not None and now >= next_exchange:
             start = time.perf_counter()
             app.exchange.tick(now)
@@ -70,11 +70,11 @@ def lockstep_round(app: App) -> None:
     if frame is None:
         return
     app.status.count("frames")
-    app._frame_t = frame.t
+    app._frame_t, app._frame_stamp = frame.t, frame.stamp
     app.perception.process(frame)
     while (crop := app.perception.take_crop()) is not None:
         app.identity.observe(crop, app.perception.co_visible(crop))
-    app.identity.tick(frame.t)
+    app.identity.tick()
     if app.exchange is not None:
         start = time.perf_counter()
         app.exchange.tick(frame.t)

@@ -34,6 +34,8 @@ logger = logging.getLogger(__name__)
 
 
 class SwarmSink:
+    """Args: ``now`` is the shared clock [s] (received times are in that base already)."""
+
     def __init__(
         self, store: Store, engine: ClusterEngine, now: Callable[[], float], status: DaemonStatus
     ) -> None:
