@@ -7,6 +7,8 @@ from __future__ import annotations
 import os
 import re
 import time
+from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -16,9 +18,13 @@ from firmware_bridge.messages import Hello, SetVelocity
 from hil.runner.chaos import fault_rows, format_table
 from hil.runner.fault_spec import FaultSpec, parse_fault
 from hil.runner.faults import FaultInjector
+from hil.wiring.clocks import robot_clocks
 from hil.wiring.firmware_host import PtyFirmware
 from hil.wiring.radio import Radio
+from robot_runtime.config.store import StoreConfig
 from robot_runtime.errors import ConfigError
+from storage.store import Store
+from tests.clustering_fakes import PEOPLE, observation
 
 
 @pytest.mark.parametrize(
@@ -29,6 +35,8 @@ from robot_runtime.errors import ConfigError
         ("unplug:0@5+3", FaultSpec("unplug", (0,), 5.0, 3.0)),
         ("stall:1@10+4.5", FaultSpec("stall", (1,), 10.0, 4.5)),
         ("partition:0,1@18+10", FaultSpec("partition", (0, 1), 18.0, 10.0)),
+        ("clock:1@20=+3600", FaultSpec("clock", (1,), 20.0, 0.0, 3600.0)),
+        ("clock:r0@7.5=-90.5", FaultSpec("clock", (0,), 7.5, 0.0, -90.5)),
     ],
 )
 def test_fault_specs_parse(spec: str, parsed: FaultSpec) -> None:
@@ -41,7 +49,10 @@ def test_fault_specs_parse(spec: str, parsed: FaultSpec) -> None:
     [
         ("kill:1", "expected KIND:R@T"),
         ("explode:1@3", "kind must be one of kill, unplug, stall, partition"),
-        ("clock:1@3+5", "kind must be one of"),
+        ("clock:1@3+5", "a step =+S or =-S [s] is for clock faults, which need one"),
+        ("clock:1@3=+0", "S != 0"),
+        ("clock:1@3+2=+5", "a clock step has no duration"),
+        ("kill:1@3=+5", "a step =+S or =-S"),
         ("kill:1@3+2", "a kill has no duration"),
         ("unplug:1@3", "needs a duration"),
         ("partition:1@3+2", "names 2 distinct robot"),
@@ -132,3 +143,50 @@ def test_the_chaos_table_says_whether_each_fault_was_survived() -> None:
     assert [row[2] for row in rows] == ["yes", "NO", "NO", "yes"]
     assert rows[0][6] == "512" and rows[3][6] == "230" and rows[2][9] == "-"
     assert format_table(faults).splitlines()[0].startswith("fault")
+
+
+class _Alive:
+    def poll(self) -> None:
+        return None
+
+
+@pytest.mark.parametrize("follows_steps", [True, False])
+@pytest.mark.parametrize("step_s", [-3600.0, 3600.0])
+def test_a_clock_fault_steps_the_robots_clock_and_measures_the_store(
+    tmp_path: Path, step_s: float, follows_steps: bool
+) -> None:
+    """The injector steps robot 1's frame clock at T and then reads its real store: a daemon
+    that moves its store onto the new base keeps everything in order; one that does not (as
+    before) is caught when the step is backwards."""
+    server = SimpleNamespace(world=SimpleNamespace(t=0.0), round=0,
+                             clocks=robot_clocks([0, 1], offset_s=7200.0, drift_ppm=100.0))
+    clock = server.clocks[1]
+    path = tmp_path / "r1.sqlite"
+    store = Store.open(path, StoreConfig(), "r1", clock=lambda: clock.read(server.world.t))
+
+    def observe(seq: int) -> None:
+        obs = observation(seq, PEOPLE["red"], track_id=1, t=clock.read(server.world.t))
+        store.commit(observations=[(obs, "r1:c1")])
+
+    spec = parse_fault(f"clock:1@10={step_s:+g}", (0, 1))
+    injector = FaultInjector([spec], {1: _Alive()}, lambda rid: None, lambda rid: path)
+    for seq in range(1, 4):
+        server.world.t, server.round = 3.0 * seq, seq
+        observe(seq)
+        injector.on_round(server)
+    server.world.t, server.round = 10.0, 4
+    before = clock.read(10.0)
+    injector.on_round(server)
+    assert clock.read(10.0) - before == step_s
+    if follows_steps:
+        store.rebase(step_s)
+    server.world.t, server.round = 11.0, 5
+    observe(4)
+    for server.round in range(5, 10):
+        injector.on_round(server)
+    store.close()
+    [record] = injector.report()
+    assert record["happened"] and record["observations_at_step"] == 3
+    assert record["committed_missing_after_step"] == 0 and record["daemon_alive"]
+    assert record["stored_times_moved_s"] == (step_s if follows_steps else 0.0)
+    assert record["order_kept"] == (follows_steps or step_s > 0)

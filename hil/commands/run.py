@@ -47,8 +47,12 @@ def _run_options(parser: argparse.ArgumentParser, default_out: str | None) -> No
                         "clustering.hybrid_threshold=1.1")
     parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
                         help="inject a fault (repeatable): kill:R@T, unplug:R@T+D, "
-                        "stall:R@T+D, partition:R1,R2@T+D (simulated seconds); see "
-                        "hil/runner/fault_spec.py")
+                        "stall:R@T+D, partition:R1,R2@T+D, clock:R@T=+S (simulated seconds); "
+                        "see hil/runner/fault_spec.py")
+    parser.add_argument("--clock-offset", type=float, default=0.0, metavar="S",
+                        help="robot R's clock is R * S seconds ahead of robot 0's (e.g. 3600)")
+    parser.add_argument("--clock-drift", type=float, default=0.0, metavar="PPM",
+                        help="each robot's clock drift, + for odd robots, - for even [ppm]")
 
 
 def _request(args: argparse.Namespace):  # noqa: ANN202
@@ -66,6 +70,8 @@ def _request(args: argparse.Namespace):  # noqa: ANN202
         progress=not args.no_progress,
         overrides=tuple(args.set),
         faults=tuple(args.fault),
+        clock_offset_s=args.clock_offset,
+        clock_drift_ppm=args.clock_drift,
     )
 
 

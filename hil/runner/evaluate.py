@@ -89,6 +89,9 @@ def evaluate_run(result: RunResult) -> dict[str, Any]:
     }
     if result.request.faults:
         metrics["faults"] = result.faults
+    if result.request.clock_offset_s or result.request.clock_drift_ppm:
+        metrics["clocks"] = {"offset_s": result.request.clock_offset_s,
+                             "drift_ppm": result.request.clock_drift_ppm}
     write_json(out / "metrics.json", metrics)
     with (out / "observations.jsonl").open("w") as handle:
         for row in observation_rows:

@@ -13,6 +13,10 @@ records for ``metrics.json``'s ``faults`` section what happened and what it cost
 - ``stall``: frames served frozen, and whether the daemon lived through it.
 - ``partition``: simulated seconds and radio bytes, from the heal, until each of the two robots
   holds every event the other had originated by the heal.
+- ``clock``: once the robot committed an observation of its own after the step, how many
+  observations it held at the step are missing (must be 0), how far their stored times moved
+  (the daemon moves them onto the new base: the step), and whether its new observations are
+  still newer than those it held (``order_kept``, must be true).
 
 Wall-clock figures (ms, s to ready) depend on the machine; simulated ones do not.
 """
@@ -61,6 +65,20 @@ def _store_ids(path: Path) -> set[str] | None:
         return None
     try:
         return {o.obs_id for c in reader.clusters() for o in reader.members(c.cluster_id)}
+    finally:
+        reader.close()
+
+
+def _store_times(path: Path, origin: str) -> dict[str, float] | None:
+    """``obs_id -> t`` of the observations ``origin`` made that a store holds (None: unreadable)."""
+    try:
+        reader = StoreReader.open_readonly(path)
+    except Exception as error:
+        logger.warning("fault: cannot read %s: %s", path, error)
+        return None
+    try:
+        return {o.obs_id: o.t for c in reader.clusters() for o in reader.members(c.cluster_id)
+                if o.origin == origin}
     finally:
         reader.close()
 
@@ -225,6 +243,34 @@ class FaultInjector:
                 catch_up_bytes=self._delivered(server, fault.spec.robots) - fault.state["bytes"],
                 events_to_catch_up=fault.state["targets"])
             fault.done = True
+
+    def _clock(self, fault: _Active, server: WorldServer, now: float) -> None:
+        rid = fault.spec.robots[0]
+        record = fault.record
+        if not record.get("happened"):
+            if now < fault.spec.at_s:
+                return
+            fault.state["before"] = _store_times(self._store_path(rid), f"r{rid}") or {}
+            server.clocks[rid].step(fault.spec.step_s)
+            record.update(happened=True, sim_t=round(now, 2), step_s=fault.spec.step_s,
+                          observations_at_step=len(fault.state["before"]))
+            return
+        if (server.round - fault.state.setdefault("round", server.round)) % CATCH_UP_CHECK_ROUNDS:
+            return
+        after = _store_times(self._store_path(rid), f"r{rid}")
+        before: dict[str, float] = fault.state["before"]
+        new = [t for obs_id, t in (after or {}).items() if obs_id not in before]
+        if after is None or not new:
+            return  # nothing stamped on the stepped clock yet
+        kept = [obs_id for obs_id in before if obs_id in after]
+        moved = [after[obs_id] - before[obs_id] for obs_id in kept]
+        record.update(
+            committed_missing_after_step=len(before) - len(kept),
+            stored_times_moved_s=round(sum(moved) / len(moved), 3) if moved else None,
+            order_kept=not kept or min(new) >= max(after[obs_id] for obs_id in kept),
+            checked_sim_t=round(now, 2),
+            daemon_alive=self._processes[rid].poll() is None)
+        fault.done = True
 
     # --- helpers ----------------------------------------------------------------------------
 

@@ -3,8 +3,9 @@
 Each robot is ``tdsp run --config robot-R.toml`` with ``camera = "sim://..."``, ``base =
 "pty://..."`` (a real pseudo-terminal with the reference firmware on the other end) and
 ``exchange.transport = "relay://..."`` (the simulated radio), in lock-step scheduling: the run is
-the same on any machine for the same seed. Ground truth goes to ``gt.jsonl`` for the evaluation;
-the daemons never see it.
+the same on any machine for the same seed. Each robot's frames are stamped with its own clock
+(``clock_offset_s``, ``clock_drift_ppm``; ``clock:`` faults step it). Ground truth goes to
+``gt.jsonl`` for the evaluation; the daemons never see it.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from typing import Any
 from hil.runner.fault_spec import parse_fault
 from hil.runner.faults import FaultInjector
 from hil.runner.methods import METHODS, parse_overrides, robot_config
+from hil.wiring.clocks import robot_clocks
 from hil.wiring.server import WorldServer
 from hil.world.scenario import Scenario, load_scenario, with_overrides
 from hil.world.simulation import World
@@ -49,6 +51,8 @@ class RunRequest:
     progress: bool = True
     overrides: tuple[str, ...] = ()  # robot configuration, SECTION.KEY=VALUE
     faults: tuple[str, ...] = ()  # --fault specs (hil/runner/fault_spec.py)
+    clock_offset_s: float = 0.0  # robot R's clock is R * this ahead of robot 0's [s]
+    clock_drift_ppm: float = 0.0  # each robot's clock drift, alternately + and - [ppm]
 
 
 @dataclass
@@ -114,7 +118,10 @@ def run_hil(request: RunRequest) -> RunResult:
         progress(server)
 
     with (out / "gt.jsonl").open("w") as gt_log:
-        server = WorldServer(world, socket_path, gt_log, duration, on_round=on_round)
+        clocks = robot_clocks(list(world.robot_ids), request.clock_offset_s,
+                              request.clock_drift_ppm)
+        server = WorldServer(world, socket_path, gt_log, duration, on_round=on_round,
+                             clocks=clocks)
         try:
             for rid in world.robot_ids:
                 processes[rid] = _start_daemon(request, scenario, seed, rid, out, runtime, server)

@@ -4,7 +4,9 @@ A round: (1) wait until every robot asked for its next frame (it finished the pr
 its commands are acknowledged), (2) step the world for one frame period with the commanded
 velocities, (3) deliver the radio messages of the round, (4) publish each robot's odometry and
 proximity on its pty, (5) render and send each robot its frame, recording the ground truth
-(for the evaluation only; no daemon ever sees it). Nothing depends on how fast a robot is, so
+(for the evaluation only; no daemon ever sees it). A frame carries the world time ``t`` (the
+robot's monotonic clock) and ``stamp``, the robot's own shared clock (:mod:`hil.wiring.clocks`:
+offset, drift, steps). Nothing depends on how fast a robot is, so
 the same seed gives the same run on any machine.
 """
 
@@ -25,6 +27,7 @@ from typing import IO, Any
 import numpy as np
 
 from hil.render.renderer import Renderer
+from hil.wiring.clocks import RobotClock
 from hil.wiring.firmware_host import PtyFirmware
 from hil.wiring.radio import Radio
 from hil.world.simulation import World
@@ -69,6 +72,7 @@ class WorldServer:
         duration_s: float,
         baud: int = 115_200,
         on_round: Callable[[WorldServer], None] | None = None,
+        clocks: dict[int, RobotClock] | None = None,
     ) -> None:
         self.world = world
         scenario = world.scenario
@@ -86,6 +90,8 @@ class WorldServer:
             np.random.default_rng([world.seed, 7]),
         )
         self.robots = {rid: RobotLinks(PtyFirmware(baud=baud)) for rid in world.robot_ids}
+        # Each robot's shared clock (frames' ``stamp``); the world time when not given.
+        self.clocks = clocks or {rid: RobotClock() for rid in world.robot_ids}
         self.socket_path = Path(socket_path)
         self._gt_log = gt_log
         self._on_round = on_round
@@ -265,7 +271,8 @@ class WorldServer:
                 continue
             self._reply(
                 links.camera,
-                {"op": "frame", "index": self.round, "t": self.world.t, "jpeg": rendered.jpeg()},
+                {"op": "frame", "index": self.round, "t": self.world.t,
+                 "stamp": self.clocks[rid].read(self.world.t), "jpeg": rendered.jpeg()},
             )
             links.frames += 1
             if self._gt_log is not None:
