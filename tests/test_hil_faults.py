@@ -138,9 +138,13 @@ def test_the_chaos_table_says_whether_each_fault_was_survived() -> None:
         {"fault": "partition:0,1@18+10", "kind": "partition", "happened": True},
         {"fault": "unplug:1@5+3", "kind": "unplug", "happened": True, "daemon_alive": True,
          "motors_stopped_after_unplug_ms": 230},
+        {"fault": "clock:0@26=+3600", "kind": "clock", "happened": True, "daemon_alive": True,
+         "committed_missing_after_step": 0, "order_kept": True},
+        {"fault": "clock:1@28=-3600", "kind": "clock", "happened": True, "daemon_alive": True,
+         "committed_missing_after_step": 0, "order_kept": False},
     ]
     rows = fault_rows(faults)
-    assert [row[2] for row in rows] == ["yes", "NO", "NO", "yes"]
+    assert [row[2] for row in rows] == ["yes", "NO", "NO", "yes", "yes", "NO"]
     assert rows[0][6] == "512" and rows[3][6] == "230" and rows[2][9] == "-"
     assert format_table(faults).splitlines()[0].startswith("fault")
 

@@ -35,6 +35,8 @@ def fault_rows(faults: list[dict[str, Any]]) -> list[list[str]]:
             alive = record.get("committed_missing_after_restart") == 0
         elif record["kind"] == "partition":
             alive = "catch_up_sim_s" in record
+        elif record["kind"] == "clock" and "order_kept" in record:
+            alive = record["committed_missing_after_step"] == 0 and record["order_kept"]
         record["survived"] = {True: "yes", False: "NO", None: "?"}[alive]
         rows.append(["-" if record.get(key) is None else str(record[key]) for _, key in COLUMNS])
     return rows
