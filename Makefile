@@ -13,7 +13,7 @@ export TDSP_TESTDATA := $(CURDIR)/$(DATA)
 export TDSP_MODELS_DIR := $(CURDIR)/.cache/models
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: demo test bench lint lock experiments install models clean
+.PHONY: demo test bench lint lock experiments install models clean fuzz chaos
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -98,3 +98,16 @@ experiments: models
 
 clean:
 	rm -rf $(VENV) .cache out
+
+# Coverage-guided fuzzing (atheris; hypothesis where it does not install) of the serial frame
+# decoder, the swarm message decoders, the query request parser and the configuration loader:
+# FUZZ_SECONDS per target, one table; findings land in tests/fuzz/regressions/ (replayed by
+# tests/test_fuzz_targets.py) and make the target fail.
+FUZZ_SECONDS ?= 40
+fuzz: install
+	$(BIN)/python -m tests.fuzz --seconds $(FUZZ_SECONDS)
+
+# Fault injection in the HIL (hil/runner/chaos.py): the chaos scenario with a serial line cut, a
+# frozen camera, a radio partition and a SIGKILLed daemon; prints one table (a few minutes).
+chaos: models
+	$(BIN)/tdsp hil chaos --out out/chaos --no-progress

@@ -19,6 +19,7 @@ import fcntl
 import logging
 import os
 import sqlite3
+import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -34,11 +35,18 @@ from storage.eviction import EvictionReport
 from storage.merging import apply_merge
 from storage.migrations import migrate
 from storage.reader import _BUSY_TIMEOUT_MS, StoreReader
+from storage.recovery import (
+    CorruptStoreError,
+    check_header,
+    corrupt_message,
+    is_corruption,
+    quarantine,
+    quick_check,
+)
 from storage.retention import apply_bounds
 
 logger = logging.getLogger(__name__)
 
-_SQLITE_MAGIC = b"SQLite format 3\x00"
 #: The file may grow to this multiple of ``max_db_bytes`` before writes fail with "full"
 #: (headroom between enforcement passes); enforcement brings it back under ``max_db_bytes``.
 _HARD_CAP_FACTOR = 1.5
@@ -58,21 +66,6 @@ T = TypeVar("T")
 
 class StoreFullError(StoreError):
     """A write did not fit (disk full, or the store's page cap) even after evicting."""
-
-
-def _check_file(path: Path) -> None:
-    """Refuse a path that is not a file, or a file without the SQLite header, before SQLite."""
-    try:
-        if path.is_dir():
-            raise StoreError(f"{path}: is a directory, expected a store file")
-        if not path.exists() or path.stat().st_size == 0:
-            return
-        with path.open("rb") as handle:
-            header = handle.read(len(_SQLITE_MAGIC))
-    except OSError as error:
-        raise StoreError(f"{path}: cannot read: {error}") from None
-    if header != _SQLITE_MAGIC:
-        raise StoreError(f"{path}: not an SQLite database (corrupt or foreign file)")
 
 
 def _lock_writer(path: Path) -> int:
@@ -100,10 +93,12 @@ class Store(StoreReader):
     """The single writer of a robot's store; also offers every :class:`StoreReader` method."""
 
     def __init__(
-        self, conn: sqlite3.Connection, path: Path, config: StoreConfig, robot_id: str
+        self, conn: sqlite3.Connection, path: Path, config: StoreConfig, robot_id: str,
+        clock: Callable[[], float] = time.time,
     ) -> None:
         super().__init__(conn, path)
         self._config = config
+        self._clock = clock
         self._robot_id = robot_id
         self._next_seq = 1
         self._since_enforce = 0
@@ -117,17 +112,37 @@ class Store(StoreReader):
     # ---- lifecycle -----------------------------------------------------------------------
 
     @classmethod
-    def open(cls, path: str | Path, config: StoreConfig, robot_id: str) -> Store:
-        """Open or create the store as its writer, applying pending migrations.
+    def open(cls, path: str | Path, config: StoreConfig, robot_id: str,
+             clock: Callable[[], float] = time.time) -> Store:
+        """Open or create the store as its writer, checking it and applying pending migrations.
+
+        ``clock`` is the shared clock [s since the epoch] that stamps what is stored; retention
+        takes its "now" from it (never from the newest ``last_seen``, which may be a peer's).
+
+        A damaged file (see :mod:`storage.recovery`) is refused, or with
+        ``config.on_corrupt = "quarantine"`` renamed aside and replaced by an empty store.
 
         Raises:
-            StoreError: corrupt or foreign file, newer schema, a store of another robot, or
-                SQLite refuses WAL mode.
+            CorruptStoreError: the file is damaged and ``on_corrupt`` is ``"refuse"``.
+            StoreError: foreign file, newer schema, a store of another robot, or SQLite refuses
+                WAL mode.
         """
+        path = Path(path)
+        try:
+            return cls._open_checked(path, config, robot_id, clock)
+        except CorruptStoreError:
+            if config.on_corrupt != "quarantine":
+                raise
+            quarantine(path)
+            return cls._open_checked(path, config, robot_id, clock)
+
+    @classmethod
+    def _open_checked(cls, path: Path, config: StoreConfig, robot_id: str,
+                      clock: Callable[[], float]) -> Store:
         if not robot_id:
             raise StoreError("robot_id must not be empty")
-        path = Path(path)
-        _check_file(path)
+        check_header(path)
+        existing = path.exists() and path.stat().st_size > 0
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as error:
@@ -138,15 +153,19 @@ class Store(StoreReader):
         except sqlite3.Error as error:
             os.close(lock_fd)
             raise StoreError(f"{path}: cannot open: {error}") from None
-        store = cls(conn, path, config, robot_id)
+        store = cls(conn, path, config, robot_id, clock)
         store._lock_fd = lock_fd
         try:
+            if existing:  # before any pragma: even setting auto_vacuum writes the header
+                quick_check(conn, path)
             store._configure()
             migrate(conn)
             store._claim(robot_id)
             store._checkpointer.start()
         except sqlite3.Error as error:
             store._release()
+            if is_corruption(error):
+                raise CorruptStoreError(corrupt_message(path, str(error))) from None
             raise StoreError(f"{path}: cannot open store: {error}") from None
         except StoreError:
             store._release()
@@ -401,12 +420,32 @@ class Store(StoreReader):
         with self._lock:
             try:
                 report = apply_bounds(
-                    self._conn, self._config, self._transaction, frozenset(protect)
+                    self._conn, self._config, self._transaction, self._clock(), frozenset(protect)
                 )
             except sqlite3.Error as error:
                 raise StoreError(f"{self._path}: enforce_bounds failed: {error}") from None
             self._evicted.extend(report.evicted_ids)
         return report
+
+    def rebase(self, step_s: float) -> None:
+        """Move every stored time by ``step_s`` [s] onto a stepped shared clock's new base.
+
+        Called by the writer when :class:`robot_runtime.clock.TimeBase` saw the shared clock
+        step (an NTP jump): observation and merge times and clusters' first/last seen all move
+        by the same amount in one transaction, so their order and their ages relative to the
+        clock are what they were before the step, and the step evicts nothing.
+        """
+        if step_s == 0.0:
+            return
+
+        def body(conn: sqlite3.Connection) -> None:
+            conn.execute("UPDATE observations SET t = t + ?", (step_s,))
+            conn.execute("UPDATE merges SET t = t + ?", (step_s,))
+            conn.execute("UPDATE clusters SET first_seen = first_seen + ?, "
+                         "last_seen = last_seen + ?", (step_s, step_s))
+
+        self._write("rebase", body)
+        logger.warning("%s: stored times moved by %+.3f s (shared clock step)", self._path, step_s)
 
     def take_evicted(self) -> list[str]:
         """Cluster ids evicted since the last call (also by automatic passes), oldest first.

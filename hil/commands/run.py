@@ -19,6 +19,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     _run_options(demo, default_out="out/demo")
     demo.set_defaults(func=demo_command, scenario=DEMO_SCENARIO)
+    chaos = subparsers.add_parser(
+        "chaos", help="the chaos scenario with a fixed set of faults; prints their table")
+    chaos.add_argument("--out", default="out/chaos", help="output directory")
+    chaos.add_argument("--detector", default="fp32", help="int8 (prepared), fp32 or a model path")
+    chaos.add_argument("--no-progress", action="store_true", help="no progress bar")
+    chaos.set_defaults(func=chaos_command)
 
 
 def _run_options(parser: argparse.ArgumentParser, default_out: str | None) -> None:
@@ -42,6 +48,14 @@ def _run_options(parser: argparse.ArgumentParser, default_out: str | None) -> No
     parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                         help="override a robot configuration key (repeatable), e.g. "
                         "clustering.hybrid_threshold=1.1")
+    parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
+                        help="inject a fault (repeatable): kill:R@T, unplug:R@T+D, "
+                        "stall:R@T+D, partition:R1,R2@T+D, clock:R@T=+S (simulated seconds); "
+                        "see hil/runner/fault_spec.py")
+    parser.add_argument("--clock-offset", type=float, default=0.0, metavar="S",
+                        help="robot R's clock is R * S seconds ahead of robot 0's (e.g. 3600)")
+    parser.add_argument("--clock-drift", type=float, default=0.0, metavar="PPM",
+                        help="each robot's clock drift, + for odd robots, - for even [ppm]")
 
 
 def _request(args: argparse.Namespace):  # noqa: ANN202
@@ -58,6 +72,9 @@ def _request(args: argparse.Namespace):  # noqa: ANN202
         out=Path(args.out),
         progress=not args.no_progress,
         overrides=tuple(args.set),
+        faults=tuple(args.fault),
+        clock_offset_s=args.clock_offset,
+        clock_drift_ppm=args.clock_drift,
     )
 
 
@@ -75,3 +92,12 @@ def run_command(args: argparse.Namespace) -> int:
 
 def demo_command(args: argparse.Namespace) -> int:
     return run_command(args)
+
+
+def chaos_command(args: argparse.Namespace) -> int:
+    from hil.runner.chaos import fault_rows, format_table, run_chaos
+
+    metrics = run_chaos(Path(args.out), args.detector, progress=not args.no_progress)
+    print(format_table(metrics["faults"]))
+    print(f"metrics: {Path(args.out) / 'metrics.json'}")
+    return 0 if all(row[2] == "yes" for row in fault_rows(metrics["faults"])) else 1

@@ -87,6 +87,11 @@ def evaluate_run(result: RunResult) -> dict[str, Any]:
         "swarm": average_figures(rows),
         "peak_rss_total_bytes": int(result.peak_rss.total),
     }
+    if result.request.faults:
+        metrics["faults"] = result.faults
+    if result.request.clock_offset_s or result.request.clock_drift_ppm:
+        metrics["clocks"] = {"offset_s": result.request.clock_offset_s,
+                             "drift_ppm": result.request.clock_drift_ppm}
     write_json(out / "metrics.json", metrics)
     with (out / "observations.jsonl").open("w") as handle:
         for row in observation_rows:

@@ -4,7 +4,9 @@ A round: (1) wait until every robot asked for its next frame (it finished the pr
 its commands are acknowledged), (2) step the world for one frame period with the commanded
 velocities, (3) deliver the radio messages of the round, (4) publish each robot's odometry and
 proximity on its pty, (5) render and send each robot its frame, recording the ground truth
-(for the evaluation only; no daemon ever sees it). Nothing depends on how fast a robot is, so
+(for the evaluation only; no daemon ever sees it). A frame carries the world time ``t`` (the
+robot's monotonic clock) and ``stamp``, the robot's own shared clock (:mod:`hil.wiring.clocks`:
+offset, drift, steps). Nothing depends on how fast a robot is, so
 the same seed gives the same run on any machine.
 """
 
@@ -25,6 +27,7 @@ from typing import IO, Any
 import numpy as np
 
 from hil.render.renderer import Renderer
+from hil.wiring.clocks import RobotClock
 from hil.wiring.firmware_host import PtyFirmware
 from hil.wiring.radio import Radio
 from hil.world.simulation import World
@@ -44,6 +47,9 @@ class RobotLinks:
     waiting: bool = False  # asked for the next frame
     dead: bool = False  # its camera link dropped: the world goes on without it
     frames: int = 0
+    hellos: int = 0  # camera connections (a restarted daemon connects again)
+    requests: int = 0  # frames asked for since its last camera connection
+    first_request_at: float = 0.0  # when it first asked since connecting [monotonic s]
 
 
 @dataclass
@@ -66,6 +72,7 @@ class WorldServer:
         duration_s: float,
         baud: int = 115_200,
         on_round: Callable[[WorldServer], None] | None = None,
+        clocks: dict[int, RobotClock] | None = None,
     ) -> None:
         self.world = world
         scenario = world.scenario
@@ -83,6 +90,8 @@ class WorldServer:
             np.random.default_rng([world.seed, 7]),
         )
         self.robots = {rid: RobotLinks(PtyFirmware(baud=baud)) for rid in world.robot_ids}
+        # Each robot's shared clock (frames' ``stamp``); the world time when not given.
+        self.clocks = clocks or {rid: RobotClock() for rid in world.robot_ids}
         self.socket_path = Path(socket_path)
         self._gt_log = gt_log
         self._on_round = on_round
@@ -91,6 +100,8 @@ class WorldServer:
         self._unassigned: list[MessageSocket] = []
         self.stats = RoundStats()
         self.round = 0
+        self.frozen: set[int] = set()  # robots whose camera repeats its last image (stall fault)
+        self._last_rendered: dict[int, Any] = {}
         n_beams = scenario.base.proximity_beams
         self._bearings = [
             math.remainder(2 * math.pi * k / n_beams, 2 * math.pi) for k in range(n_beams)
@@ -182,7 +193,11 @@ class WorldServer:
             if kind == "hello":
                 kind, data = self._hello(sock, conn, message)
             elif kind == "camera" and message.get("op") == "next":
-                self.robots[data].waiting = True
+                links = self.robots[data]
+                links.waiting = True
+                links.requests += 1
+                if links.requests == 1:
+                    links.first_request_at = time.monotonic()
             elif kind == "radio" and message.get("op") == "send":
                 payload = message.get("p")
                 if isinstance(payload, bytes):
@@ -204,9 +219,12 @@ class WorldServer:
         if rid not in self.robots or role not in ("camera", "radio"):
             logger.warning("bad hello %r", message)
             return "hello", conn
-        setattr(self.robots[rid], role, conn)
+        links = self.robots[rid]
+        setattr(links, role, conn)
         self._selector.modify(sock, selectors.EVENT_READ, (role, rid))
         if role == "camera":
+            links.dead, links.waiting, links.requests = False, False, 0
+            links.hellos += 1
             self._reply(
                 conn,
                 {
@@ -243,13 +261,18 @@ class WorldServer:
         snapshot = self.world.snapshot()
         render_start = time.perf_counter()
         for rid, links in self.robots.items():
-            rendered = self.renderer.render(snapshot, rid)
+            if rid in self.frozen and rid in self._last_rendered:
+                rendered = self._last_rendered[rid]  # a frozen camera: the same image again
+            else:
+                rendered = self.renderer.render(snapshot, rid)
+                self._last_rendered[rid] = rendered
             links.waiting = False
             if links.camera is None:
                 continue
             self._reply(
                 links.camera,
-                {"op": "frame", "index": self.round, "t": self.world.t, "jpeg": rendered.jpeg()},
+                {"op": "frame", "index": self.round, "t": self.world.t,
+                 "stamp": self.clocks[rid].read(self.world.t), "jpeg": rendered.jpeg()},
             )
             links.frames += 1
             if self._gt_log is not None:
