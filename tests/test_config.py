@@ -14,7 +14,7 @@ from robot_runtime.errors import ConfigError
 
 def test_defaults_are_valid() -> None:
     config = DaemonConfig()
-    assert config.detector.input_size == 320
+    assert config.detector.input_size == 480
     assert config.tracker.track_high == 0.6
 
 

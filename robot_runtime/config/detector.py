@@ -20,7 +20,7 @@ class DetectorConfig(Section):
         "ultralytics YOLOv8/11 ONNX export",
     )
     input_size: Literal[320, 480, 640] = Field(
-        320, description="Long side of the letterboxed input [px]; the short side is padded to "
+        480, description="Long side of the letterboxed input [px]; the short side is padded to "
         "a multiple of 32 (a 640x480 frame at 480 is a 480x384 input)"
     )
     frame_size: tuple[int, int] = Field(

@@ -10,8 +10,16 @@ Why each step:
   rounds every score to zero, so a whole-graph int8 model detects nothing. The prediction
   convolutions themselves quantize well (measured on vtest.avi: same agreement as keeping the
   whole head float, and 1.4x faster at 320 px than that).
+* Weights are int8 per output channel with a reduced range (7 bits, ``reduce_range``). On x86
+  CPUs without VNNI (AVX2 only, like this project's 2-core machines) onnxruntime's u8s8
+  kernels multiply with ``VPMADDUBSW``, whose 16-bit pair sums saturate with full-range
+  weights: scores then move by 0.15 (std) and only 87 % of float32's detections survived on
+  rendered frames (tuning seeds 1001/1003, 250 detections); with 7-bit weights 97.6 %, at the
+  same speed (u8u8 weights agree as well but ran 1.5x slower). Percentile, entropy and keeping
+  the head's branches float did not help (86.8-88.8 %).
 * Activations are calibrated (MinMax, strided so memory stays bounded) on real frames, by
-  default rendered HIL frames; any directory of images or a video file works.
+  default rendered HIL frames of tuning seeds and real pedestrians (vtest.avi); any directory of
+  images or a video file works.
 * The int8 model is then run next to float32 on held-out frames: each float32 detection must be
   matched by an int8 one at IoU >= 0.5 (recall; precision is the converse, with a looser bound),
   the other model's score allowed to be up to ``score_margin`` (0.05) under the threshold:
@@ -204,6 +212,7 @@ def quantize_detector(
             activation_type=QuantType.QUInt8,
             weight_type=QuantType.QInt8,
             per_channel=True,
+            reduce_range=True,  # 7-bit weights: no u8s8 saturation on AVX2 (module docstring)
             nodes_to_exclude=excluded,
             calibrate_method=CalibrationMethod.MinMax,
             extra_options={"CalibStridedMinMax": stride},
