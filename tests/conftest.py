@@ -1,4 +1,5 @@
-"""Shared fixtures; `make test` fetches the test data (vtest.avi) into .cache/testdata."""
+"""Shared fixtures; `make test` fetches the test data (vtest.avi) into .cache/testdata and
+prepares the default int8 detector into .cache/models, where a bare `pytest` finds them too."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 TESTDATA = Path(os.environ.get("TDSP_TESTDATA", REPO / ".cache" / "testdata"))
+# The daemon's default detector (int8) is what the end-to-end tests run: the clone's models.
+os.environ.setdefault("TDSP_MODELS_DIR", str(REPO / ".cache" / "models"))
 
 
 @pytest.fixture(scope="session")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import cv2
@@ -77,8 +76,6 @@ def test_daemon_config_loads_int8_and_it_agrees_with_fp32(prepared, monkeypatch,
 def test_the_default_detector_make_prepared_passed_the_gate() -> None:
     """`make test` runs the same models step as `make demo`: the model the demo and the HIL
     load by default (int8 at the default input size) exists and passed the command's gate."""
-    if not os.environ.get("TDSP_MODELS_DIR"):
-        pytest.skip("run through `make test`, which prepares the models into $TDSP_MODELS_DIR")
     path, entry = models.find_prepared(models.int8_key(DEFAULT_INPUT_SIZE))
     assert entry["sha256"] == models.sha256_of(path)
     check = entry["verification"]
