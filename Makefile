@@ -36,6 +36,19 @@ $(DATA)/vtest.avi:
 	  find x -name vtest.avi -exec cp {} $(CURDIR)/$(DATA)/vtest.avi \; && rm -rf $$tmp
 	test -s $@
 
+# Real photographs of people for the describer's evaluation set (tests/fixtures/real_people): a
+# few images of opencv-doc (the same package as vtest.avi), cropped on load by the labels file.
+REAL_PHOTOS := basketball1.png messi5.jpg person_multi_det.jpg 227943776_1.jpg 230501201_1.jpg
+$(DATA)/real/.extracted:
+	mkdir -p $(DATA)/real
+	tmp=$$(mktemp -d) && cd $$tmp && \
+	  (apt-get download opencv-doc >/dev/null 2>&1 || (apt-get update -qq && apt-get download opencv-doc)) && \
+	  dpkg -x opencv-doc_*.deb x && \
+	  for f in $(REAL_PHOTOS); do find x -name $$f -not -path '*/js_*' | head -1 | \
+	    xargs -I{} cp {} $(CURDIR)/$(DATA)/real/$$f; done && rm -rf $$tmp
+	for f in $(REAL_PHOTOS); do test -s $(DATA)/real/$$f; done
+	touch $@
+
 # Debian tools the tests drive as real clients: socat (query socket), systemd-analyze (unit check),
 # chromium (headless: every image of the HIL report loads).
 SYSTOOLS := socat systemd-analyze chromium
@@ -48,7 +61,7 @@ SYSTOOLS := socat systemd-analyze chromium
 	fi
 	touch $@
 
-install: $(STAMP) $(DATA)/vtest.avi
+install: $(STAMP) $(DATA)/vtest.avi $(DATA)/real/.extracted
 
 # The int8 detector, calibrated on rendered HIL frames of a seed no evaluation uses.
 CALIBRATION := .cache/calibration

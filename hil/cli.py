@@ -14,6 +14,8 @@ HIL_COMMAND_MODULES: tuple[str, ...] = (
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``tdsp hil ...`` and ``tdsp eval ...`` (evaluation against the harness's labels)."""
+    importlib.import_module("hil.commands.evaluate").register(subparsers)
     parser = subparsers.add_parser(
         "hil", help="hardware-in-the-loop harness: simulated world, camera, firmware and radio"
     )

@@ -1,0 +1,80 @@
+"""``tdsp eval describer --set real|hil [--seed S]``: per-slot precision, coverage, confusions.
+
+``--set real`` scores the real-image set (:mod:`hil.evaluation.real_set`); ``--set hil`` scores
+crops rendered straight from a scenario's world
+(:func:`hil.evaluation.describer.simulated_samples`).
+The default HIL seed is one no threshold was tuned on; the evaluation seeds of docs/results.md
+(world seeds 0, 1, 2 and the scenarios' own) are for reporting, never for tuning.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+from typing import Final
+
+from robot_runtime.errors import InputError
+
+HELD_OUT_SEED: Final[int] = 1011  # the HIL seed `--set hil` reports by default
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    evaluate = subparsers.add_parser("eval", help="evaluate perception stages against labels")
+    stages = evaluate.add_subparsers(dest="eval_command", metavar="STAGE")
+    describer = stages.add_parser(
+        "describer", help="describer precision / coverage per slot on real or rendered crops")
+    describer.add_argument("--set", dest="image_set", choices=("real", "hil"), default="real",
+                           help="real: labelled real photographs; hil: rendered crops")
+    describer.add_argument("--seed", type=int, default=HELD_OUT_SEED,
+                           help=f"HIL world seed (default {HELD_OUT_SEED}, held out)")
+    describer.add_argument("--scenario", default="fifty-people", help="HIL scenario")
+    describer.add_argument("--frames", type=int, default=24, help="HIL instants rendered")
+    describer.add_argument("--min-height", type=int, default=80, help="smallest HIL crop [px]")
+    describer.add_argument("--describer", default="attributes", help="attributes or openai")
+    describer.add_argument("--testdata", default=os.environ.get("TDSP_TESTDATA"),
+                           help="test-data directory of `make install` (default .cache/testdata)")
+    describer.add_argument("--per-crop", action="store_true", help="print every crop's sentence")
+    describer.set_defaults(func=run_describer)
+
+    def show_help(_: argparse.Namespace) -> int:
+        evaluate.print_help()
+        return 2
+
+    evaluate.set_defaults(func=show_help)
+
+
+def run_describer(args: argparse.Namespace) -> int:
+    from hil.evaluation.describer import simulated_samples
+    from hil.evaluation.real_set import REPO, load_real_set
+    from hil.evaluation.slot_scores import COLOR_MATRIX_SLOTS, SlotScores, labels_from_attributes
+    from robot_runtime.config.describer import DescriberConfig
+    from robot_runtime.perception.describers import build_describer
+
+    if args.frames < 1:
+        raise InputError(f"--frames must be >= 1, got {args.frames}")
+    describer = build_describer(DescriberConfig.model_validate({"name": args.describer}))
+    scores = SlotScores()
+    if args.image_set == "real":
+        testdata = Path(args.testdata) if args.testdata else REPO / ".cache" / "testdata"
+        real = load_real_set(testdata)
+        samples = [(s.crop_id, s.crop, s.labels) for s in real]
+        header = f"real set: {len(real)} crops of {len({s.person for s in real})} people"
+    else:
+        rendered = simulated_samples(args.scenario, frames=args.frames, seed=args.seed,
+                                     stride=10, min_height_px=args.min_height)
+        samples = [(f"h{i:04d}", crop, labels_from_attributes(truth))
+                   for i, (crop, truth) in enumerate(rendered)]
+        header = (f"hil set: {args.scenario} seed {args.seed}, {len(samples)} crops >= "
+                  f"{args.min_height} px tall")
+    for crop_id, crop, labels in samples:
+        description = describer.describe(crop)
+        scores.add(labels, description.attributes)
+        if args.per_crop:
+            print(f"{crop_id} {crop.shape[1]}x{crop.shape[0]}: {description.text}")
+    print(header)
+    print(scores.table())
+    for slot in COLOR_MATRIX_SLOTS:
+        print()
+        print(scores.confusion_matrix(slot))
+    return 0
