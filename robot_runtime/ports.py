@@ -11,6 +11,7 @@ from typing import Protocol
 
 import numpy as np
 
+from robot_runtime.perception.body_parts import Pose
 from robot_runtime.types import Description, Detection, Frame
 
 
@@ -37,6 +38,12 @@ class Detector(Protocol):
 class Describer(Protocol):
     def describe(self, crop: np.ndarray) -> Description:
         """One sentence, structured attributes and a confidence for a BGR person crop."""
+        ...
+
+
+class PoseModel(Protocol):
+    def estimate(self, crop: np.ndarray) -> Pose | None:
+        """Keypoints and person mask of a BGR person crop, or ``None`` when it shows no one."""
         ...
 
 

@@ -7,6 +7,7 @@ embeddings are float32 and L2-normalized.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -54,6 +55,8 @@ class Description:
     attributes: PersonAttributes
     confidence: float
     source: str  # describer name, e.g. "attributes", "openai", "attributes(fallback)"
+    #: Confidence in [0, 1] of each stated slot (empty: the describer gives none per slot).
+    slot_confidence: Mapping[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)

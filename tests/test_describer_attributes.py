@@ -79,7 +79,7 @@ def test_accuracy_on_a_synthetic_cast() -> None:
 
 def test_sentence_matches_the_attributes_and_varies_by_view() -> None:
     canonical = AttributeDescriber()
-    varied = build_describer(DescriberConfig(phrasing="varied", seed=4))
+    varied = build_describer(DescriberConfig(phrasing="varied", seed=4, pose="none"))
     texts = set()
     for seed in range(6):
         crop = draw_person(PEOPLE[0], height=140, seed=seed)

@@ -24,13 +24,33 @@ def scene(tmp_path: Path) -> Path:
     return path
 
 
-def test_describe_json(scene: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["describe", str(scene), "--box", "100,60,181,240", "--json"]) == 0
+def test_describe_json(scene: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The fixed-band describer (no pose model) on a drawn figure."""
+    config = tmp_path / "robot.toml"
+    config.write_text('[describer]\npose = "none"\n')
+    assert main(["describe", str(scene), "--box", "100,60,181,240", "--json",
+                 "--config", str(config)]) == 0
     result = json.loads(capsys.readouterr().out)
     assert set(result) >= {"text", "attributes", "confidence"}
     assert result["attributes"]["upper_color"] == "red"
     assert result["attributes"]["lower_type"] == "skirt"
     assert 0.0 < result["confidence"] <= 1.0
+
+
+def test_describe_real_photo_says_only_what_is_seen(capsys: pytest.CaptureFixture[str]) -> None:
+    """The default describer (keypoints + mask) on an upper-body photo (matplotlib's Grace
+    Hopper, in uniform): no trousers, skirt or shoes outside the picture, a confidence per
+    stated slot."""
+    import matplotlib
+
+    photo = Path(matplotlib.get_data_path()) / "sample_data" / "grace_hopper.jpg"
+    assert main(["describe", str(photo), "--box", "0,0,512,600", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    attributes = result["attributes"]
+    assert attributes["lower_type"] is None and attributes["shoes_color"] is None
+    assert attributes["upper_color"] in ("black", "navy")
+    assert set(result["slot_confidence"]) == {k for k, v in attributes.items() if v is not None}
+    assert all(0.5 <= c <= 1.0 for c in result["slot_confidence"].values())
 
 
 @pytest.mark.parametrize("box", ["1,2,3", "a,b,c,d", "50,50,50,80", "500,500,600,600"])

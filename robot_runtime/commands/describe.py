@@ -75,7 +75,8 @@ def run_describe(args: argparse.Namespace) -> int:
     crop = crop_box(read_image(args.file), parse_box(args.box))
     description = build_describer(config).describe(crop)
     result = {"text": description.text, "attributes": description.attributes.to_dict(),
-              "confidence": description.confidence, "source": description.source}
+              "confidence": description.confidence, "source": description.source,
+              "slot_confidence": dict(description.slot_confidence)}
     if args.json:
         print(json.dumps(result))
     else:

@@ -39,4 +39,9 @@ class DescriberConfig(Section):
         "canonical", description="'varied' words the same attributes differently per view"
     )
     seed: int = Field(0, ge=0, description="Seed of the varied phrasing")
+    pose: Literal["blazepose", "none"] = Field(
+        "blazepose", description="Body parts from BlazePose keypoints + mask (LiteRT), or "
+        "'none': fixed bands of a standing full-body box (no model)")
+    min_slot_confidence: float = Field(
+        0.5, ge=0.0, le=1.0, description="Slots less confident than this are not stated [0, 1]")
     openai: OpenAIBackendConfig = OpenAIBackendConfig()

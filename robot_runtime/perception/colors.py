@@ -144,3 +144,108 @@ def skin_like(lab: np.ndarray) -> np.ndarray:
     ratio = relative_chroma(lab)
     return (hue > SKIN_HUE[0]) & (hue < SKIN_HUE[1]) & (ratio > SKIN_RATIO[0]) & (
         ratio < SKIN_RATIO[1]) & (lab[:, 0] > 20)
+
+
+#: Garment naming by hue angle, chroma and lightness (CIELAB), the way people name colours,
+#: not by distance to a palette. Hue bins [deg], in order around the circle; a bin's colour
+#: is split by lightness and chroma in :func:`_name_hue`.
+GARMENT_NEUTRAL_CHROMA: Final[float] = 10.0  # below: black / gray / white by lightness
+GARMENT_BLACK_L: Final[float] = 30.0
+GARMENT_WHITE_L: Final[float] = 72.0
+#: Blue hues darker than this are navy: dark indigo denim (L* 26-45 under daylight) is "blue".
+GARMENT_NAVY_L: Final[float] = 25.0
+
+
+def classify_garment_pixels(lab: np.ndarray) -> np.ndarray:
+    """Name every pixel a garment colour: ``(N, 3)`` Lab -> ``(N,)`` indices into ``COLORS``.
+
+    Neutral pixels (chroma below ``GARMENT_NEUTRAL_CHROMA``, or below 12 % of ``L*`` for light
+    pixels, whose chroma a slight cast inflates) are black / gray / white by lightness. Others
+    by hue: pink-red-orange-yellow-green-blue-purple around the circle, with lightness and
+    chroma splitting red/pink, orange/brown/beige, yellow/beige and blue/navy.
+    """
+    lab = lab.reshape(-1, 3).astype(np.float32)
+    light, a, b = lab[:, 0], lab[:, 1], lab[:, 2]
+    chroma = np.hypot(a, b)
+    hue = np.degrees(np.arctan2(b, a)) % 360.0
+    index = {name: i for i, name in enumerate(COLORS)}
+    out = np.full(lab.shape[0], index["gray"], dtype=np.int64)
+    neutral = (chroma < GARMENT_NEUTRAL_CHROMA) | (chroma < 0.12 * light)
+    out[neutral & (light < GARMENT_BLACK_L)] = index["black"]
+    out[neutral & (light > GARMENT_WHITE_L)] = index["white"]
+    chromatic = ~neutral
+    dark = light < GARMENT_NAVY_L
+    rules = [
+        # (hue from, hue to, name, extra condition)
+        ((hue >= 335) | (hue < 20)) & (light >= 55), "pink",
+        ((hue >= 335) | (hue < 20)) & (light < 55), "red",
+        (hue >= 20) & (hue < 45) & (chroma >= 35), "red",
+        (hue >= 20) & (hue < 75) & (chroma < 35) & (light < 60), "brown",
+        (hue >= 20) & (hue < 75) & (chroma < 35) & (light >= 60), "beige",
+        (hue >= 45) & (hue < 75) & (chroma >= 35) & (light >= 45), "orange",
+        (hue >= 45) & (hue < 75) & (chroma >= 35) & (light < 45), "brown",
+        (hue >= 75) & (hue < 105) & (chroma >= 40), "yellow",
+        (hue >= 75) & (hue < 105) & (chroma < 40) & (light >= 55), "beige",
+        (hue >= 75) & (hue < 105) & (chroma < 40) & (light < 55), "brown",
+        (hue >= 105) & (hue < 200), "green",
+        (hue >= 200) & (hue < 305) & ~dark, "blue",
+        (hue >= 200) & (hue < 305) & dark, "navy",
+        (hue >= 305) & (hue < 335) & (light >= 60), "pink",
+        (hue >= 305) & (hue < 335) & (light < 60), "purple",
+    ]
+    for condition, name in zip(rules[::2], rules[1::2], strict=True):
+        out[chromatic & condition] = index[name]  # type: ignore[index]
+    return out
+
+
+def name_garment(lab: np.ndarray, min_pixels: int = 12) -> tuple[str | None, float]:
+    """The colour of a garment's ``(N, 3)`` Lab pixels and the share that voted for it.
+
+    The lit 70 % of the pixels vote (folds and the shaded side are darker than the fabric);
+    near colours (``NEAR_COLORS``) count half for each other, so a navy-black split still
+    gives a confident dark garment.
+    """
+    lab = lab.reshape(-1, 3)
+    if lab.shape[0] < min_pixels:
+        return None, 0.0
+    lit = lit_share(lab, 0.7)
+    shares = vote(classify_garment_pixels(lit), len(COLORS))
+    best = int(np.argmax(shares))
+    support = float(shares[best])
+    from robot_runtime.attributes import colors_near
+
+    for other, share in enumerate(shares):
+        if other != best and colors_near(COLORS[best], COLORS[other]):
+            support += 0.5 * float(share)
+    return COLORS[best], min(1.0, support)
+
+
+def lit_share(lab: np.ndarray, keep: float) -> np.ndarray:
+    """The brightest ``keep`` share of ``(N, 3)`` Lab pixels (all of them when fewer than 8)."""
+    if lab.shape[0] < 8:
+        return lab
+    threshold = np.quantile(lab[:, 0], 1.0 - keep)
+    return lab[lab[:, 0] >= threshold]
+
+
+def striped_rows(lab: np.ndarray, mask: np.ndarray, min_amplitude: float = 9.0,
+                 min_rows: int = 10) -> bool | None:
+    """Periodic lightness down a garment: at least 4 alternations of a large swing.
+
+    Args:
+        lab: ``(H, W, 3)`` Lab image; mask: ``(H, W)`` the garment's pixels.
+
+    Returns:
+        True (striped), False (plain), or None when the garment spans fewer than ``min_rows``.
+    """
+    counts = mask.sum(axis=1)
+    rows = counts >= 3
+    if int(rows.sum()) < min_rows:
+        return None
+    profile = (lab[:, :, 0] * mask).sum(axis=1)[rows] / counts[rows]
+    detrended = profile - np.convolve(profile, np.ones(7) / 7, mode="same")
+    core = detrended[3:-3]
+    if core.size < 4 or np.ptp(core) < min_amplitude:
+        return False
+    signs = np.sign(core[np.abs(core) > min_amplitude / 4])
+    return int(np.count_nonzero(np.diff(signs))) >= 4

@@ -51,7 +51,38 @@ def run() -> list[tuple[str, float, str, str]]:
         ("text parse, VLM-style sentence", _per_call_ms(parse_attributes, sentences), "ms/sentence",
          "-"),
     ]
+    rows.extend(_pose_rows(rendered))
     rows.extend(_accuracy_rows())
+    return rows
+
+
+def _per_call_p95_ms(function, items: list, repeat: int = 2) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+    """Median and p95 over items of each call's process CPU time (best of ``repeat``) [ms]."""
+    best = np.full(len(items), np.inf)
+    for _ in range(repeat):
+        for i, item in enumerate(items):
+            start = time.process_time()
+            function(item)
+            best[i] = min(best[i], time.process_time() - start)
+    return float(np.median(best)) * 1000.0, float(np.percentile(best, 95)) * 1000.0
+
+
+def _pose_rows(rendered: list) -> list[tuple[str, float, str, str]]:
+    """The default describer (BlazePose keypoints + mask on LiteRT, one thread) per crop."""
+    from hil.evaluation.real_set import load_real_set
+    from robot_runtime.perception.pose import LiteRtPose
+    from tests.conftest import TESTDATA
+
+    pose = LiteRtPose(threads=1)
+    describer = AttributeDescriber(pose=pose)
+    real = [s.crop for s in load_real_set(TESTDATA)]
+    rows = []
+    for label, crops in (("67 real crops", real), (f"{len(rendered)} rendered crops", rendered)):
+        median, p95 = _per_call_p95_ms(describer.describe, crops)
+        rows.append((f"pose describer p95, {label}", p95, "ms CPU/crop", "<= 50"))
+        rows.append((f"pose describer median, {label}", median, "ms CPU/crop", "-"))
+    median, p95 = _per_call_p95_ms(pose.estimate, real)
+    rows.append(("pose model alone p95, 67 real crops", p95, "ms CPU/crop", "-"))
     return rows
 
 

@@ -26,12 +26,19 @@ def build_describer(config: DescriberConfig) -> Describer:
 
     Raises:
         ConfigError: ``config.name`` is not in :data:`DESCRIBERS`.
+        ModelError: ``config.pose`` names a model whose packages are not installed.
     """
     if config.name not in DESCRIBERS:
         raise ConfigError(
             f"describer.name: expected one of {', '.join(DESCRIBERS)}, got {config.name!r}"
         )
-    attributes = AttributeDescriber(phrasing=config.phrasing, seed=config.seed)
+    pose = None
+    if config.pose == "blazepose":
+        from robot_runtime.perception.pose import LiteRtPose
+
+        pose = LiteRtPose()
+    attributes = AttributeDescriber(phrasing=config.phrasing, seed=config.seed, pose=pose,
+                                    min_slot_confidence=config.min_slot_confidence)
     if config.name == "openai":
         return OpenAIDescriber(config.openai, fallback=attributes)
     return attributes

@@ -36,13 +36,15 @@ import numpy as np
 from robot_runtime.attributes import PersonAttributes
 from robot_runtime.errors import InputError
 from robot_runtime.perception import colors
-from robot_runtime.perception.describers import regions
+from robot_runtime.perception.describers import parts_crop, regions, seen
 from robot_runtime.perception.describers.phrasing import Phraser
+from robot_runtime.ports import PoseModel
 from robot_runtime.types import Description
 
 logger = logging.getLogger(__name__)
 
 MIN_CROP_HEIGHT: Final[int] = 24  # below this nothing is said [px]
+MIN_SKIN_TONE_HEIGHT: Final[int] = 120  # smaller crops show too few face pixels [px]
 FLAT_L_STD: Final[float] = 3.0  # a crop with less L* spread than this shows nothing
 SKIRT_FILL: Final[float] = 0.45  # garment share at the thighs above which bare legs mean a skirt
 LONG_HAIR_BESIDE_NECK: Final[float] = 0.3  # hair share beside the neck -> long hair
@@ -231,25 +233,35 @@ def decide(features: BodyFeatures, skin_tone: str | None) -> PersonAttributes:
 
 
 class AttributeDescriber:
-    """Describer port implementation: colours and body regions, no model weights.
+    """Describer port implementation: garment cues measured on the crop's pixels.
+
+    With a pose model, body parts come from its keypoints and mask (:mod:`.seen`) and each slot
+    is stated only when its part is in the crop and its confidence reaches
+    ``min_slot_confidence``. Without one (``pose=None``), the older fixed bands of a standing
+    full-body box are used (:func:`measure`, :func:`decide`).
 
     Args:
         phrasing: ``"canonical"`` or ``"varied"`` (see :mod:`.phrasing`).
         seed: seed of the varied phrasing.
+        pose: keypoint + person-mask model (the ``PoseModel`` port), or None.
+        min_slot_confidence: slots less confident than this are left out [0, 1].
     """
 
     name = "attributes"
 
-    def __init__(self, phrasing: str = "canonical", seed: int = 0) -> None:
+    def __init__(self, phrasing: str = "canonical", seed: int = 0,
+                 pose: PoseModel | None = None, min_slot_confidence: float = 0.5) -> None:
         self.phraser = Phraser(phrasing, seed)
+        self.pose = pose
+        self.min_slot_confidence = min_slot_confidence
 
     def describe(self, crop: np.ndarray) -> Description:
         """One sentence, attributes and a confidence in [0, 1] for a BGR person crop."""
-        attributes, confidence = self.analyse(crop)
+        attributes, confidence, slots = self.analyse_slots(crop)
         view_key = hashlib.blake2b(np.ascontiguousarray(crop).data, digest_size=8).digest()
         text = self.phraser.phrase(attributes, view_key)
         return Description(text=text, attributes=attributes, confidence=confidence,
-                           source=self.name)
+                           source=self.name, slot_confidence=slots)
 
     def analyse(self, crop: np.ndarray) -> tuple[PersonAttributes, float]:
         """Attributes of a crop and their confidence, without a sentence.
@@ -257,12 +269,23 @@ class AttributeDescriber:
         Raises:
             InputError: ``crop`` is not an ``(H, W, 3)`` uint8 image with ``H, W >= 1``.
         """
+        attributes, confidence, _ = self.analyse_slots(crop)
+        return attributes, confidence
+
+    def analyse_slots(self, crop: np.ndarray) -> tuple[PersonAttributes, float, dict[str, float]]:
+        """Attributes, overall confidence and the confidence of each stated slot.
+
+        Raises:
+            InputError: ``crop`` is not an ``(H, W, 3)`` uint8 image with ``H, W >= 1``.
+        """
         check_crop(crop)
         if crop.shape[0] < MIN_CROP_HEIGHT or crop.shape[1] < 4:
-            return PersonAttributes(), 0.0
+            return PersonAttributes(), 0.0, {}
+        if self.pose is not None:
+            return self._analyse_pose(crop, self.pose)
         body = regions.prepare(crop)
         if float(body.lab[..., 0].std()) < FLAT_L_STD:
-            return PersonAttributes(), 0.0  # a flat patch: no person to describe
+            return PersonAttributes(), 0.0, {}  # a flat patch: no person to describe
         features = measure(body)
         skin_tone = colors.name_skin(body.face) if body.face is not None else None
         attributes = decide(features, skin_tone)
@@ -271,7 +294,23 @@ class AttributeDescriber:
         confidence = size * float(np.mean(shares))
         if attributes.presentation is not None:
             confidence *= 0.9  # presentation is a weak cue
-        return attributes, round(confidence, 3)
+        return attributes, round(confidence, 3), {}
+
+    def _analyse_pose(self, crop: np.ndarray, pose_model: PoseModel
+                      ) -> tuple[PersonAttributes, float, dict[str, float]]:
+        pose = pose_model.estimate(crop)
+        if pose is None:
+            return PersonAttributes(), 0.0, {}  # no person found: nothing is said
+        prepared, face, eyes_row = parts_crop.prepare(crop, pose)
+        seen_slots = seen.measure(prepared, pose.score, eyes_row)
+        if face is not None and crop.shape[0] >= MIN_SKIN_TONE_HEIGHT:
+            seen_slots.state("skin_tone", colors.name_skin(face), 0.6)
+        attributes = seen_slots.attributes(self.min_slot_confidence)
+        slots = {k: v for k, v in seen_slots.confidence.items()
+                 if getattr(attributes, k) is not None}
+        size = min(1.0, crop.shape[0] / 160.0)
+        confidence = size * float(np.mean(list(slots.values()))) if slots else 0.0
+        return attributes, round(confidence, 3), slots
 
 
 def check_crop(crop: object) -> None:

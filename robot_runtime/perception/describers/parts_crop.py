@@ -1,0 +1,87 @@
+"""A person crop and its pose -> the :class:`~.seen.Crop` the slot measurements run on.
+
+The crop is resized to ``WORK_HEIGHT`` rows (every measurement costs the same whatever the box),
+white-balanced by gray world on the background around the person (pixels the mask says are not
+the person; gains clamped, so a coloured wall cannot repaint the garments), converted to CIELAB.
+Skin is this person's own skin when a face is visible (the face's colour under this light), else
+the generic warm-hue test.
+
+Adapter module: cv2 for resizing and colour conversion.
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+import cv2
+import numpy as np
+
+from robot_runtime.perception import colors
+from robot_runtime.perception.body_parts import LEFT_EYE, RIGHT_EYE, Pose, part_masks
+from robot_runtime.perception.describers.seen import PERSON, Crop, face_visible
+
+WORK_HEIGHT: Final[int] = 128  # crops are measured at this height [px]
+BACKGROUND: Final[float] = 0.2  # mask probability below which a pixel is background
+MIN_BACKGROUND_PIXELS: Final[int] = 200  # fewer: no white balance
+MAX_WB_GAIN: Final[float] = 1.3  # per-channel gain limit either way (camera casts reach 25 %)
+FACE_DELTA_E: Final[float] = 16.0  # skin = this close to a visible face's colour
+MIN_FACE_PIXELS: Final[int] = 6
+MIN_FACE_CROP_PX: Final[int] = 100  # in smaller crops the face is a few blurred pixels [px]
+LIMB_DELTA_E: Final[float] = 30.0  # skin-like pixels this close to the face: limbs in shade
+LIMB_DELTA_L: Final[float] = 12.0  # ... and at most this much darker than it
+GREY_CHROMA: Final[float] = 2.0  # person pixels' median chroma below this: a grey-scale image
+MAX_BACKGROUND_CHROMA: Final[float] = 25.0  # a more colourful background (grass) is not gray
+
+
+def white_balance(image: np.ndarray, background: np.ndarray) -> np.ndarray:
+    """Gray-world gains from the background pixels, green fixed, clamped to ``MAX_WB_GAIN``;
+    none when the background is itself coloured (``MAX_BACKGROUND_CHROMA``).
+
+    Args:
+        image: ``(H, W, 3)`` uint8 BGR; background: ``(H, W)`` bool.
+    """
+    pixels = image[background].astype(np.float32)
+    if pixels.shape[0] < MIN_BACKGROUND_PIXELS:
+        return image
+    mean = np.maximum(pixels.mean(axis=0), 8.0)
+    tint = colors.to_lab(mean.astype(np.uint8)[None, :])[0]
+    if float(np.hypot(tint[1], tint[2])) > MAX_BACKGROUND_CHROMA:
+        return image  # a coloured background (grass, a painted wall) is no gray reference
+    gains = np.clip(mean[1] / mean, 1.0 / MAX_WB_GAIN, MAX_WB_GAIN)
+    return np.clip(image.astype(np.float32) * gains, 0, 255).astype(np.uint8)
+
+
+def prepare(crop: np.ndarray, pose: Pose) -> tuple[Crop, np.ndarray | None, float | None]:
+    """The measured crop, the Lab colour of a visible face and the eyes' row [px of the
+    measured crop] (both None when no face is seen).
+
+    Args:
+        crop: ``(H, W, 3)`` uint8 BGR person crop; pose: its pose (crop pixels).
+    """
+    h, w = crop.shape[:2]
+    width = int(np.clip(round(w * WORK_HEIGHT / h), 8, 3 * WORK_HEIGHT))
+    small = cv2.resize(crop, (width, WORK_HEIGHT), interpolation=cv2.INTER_AREA)
+    mask = cv2.resize(pose.mask, (width, WORK_HEIGHT), interpolation=cv2.INTER_LINEAR)
+    lab = colors.to_lab(white_balance(small, mask < BACKGROUND))
+    person = mask > PERSON
+    chroma = np.hypot(lab[..., 1], lab[..., 2])
+    measurable = bool(person.any() and float(np.median(chroma[person])) >= GREY_CHROMA)
+    generic = colors.skin_like(lab.reshape(-1, 3)).reshape(lab.shape[:2]) & person
+    parts = part_masks(pose, WORK_HEIGHT, width)
+    face, eyes_row = None, None
+    if face_visible(pose.visibility) and parts.seen["head"] and h >= MIN_FACE_CROP_PX:
+        points = pose.scaled(WORK_HEIGHT, width)
+        eyes_row = float((points[LEFT_EYE, 1] + points[RIGHT_EYE, 1]) / 2)
+        face_pixels = lab[parts.masks["head"] & generic]
+        if face_pixels.shape[0] >= MIN_FACE_PIXELS:
+            face = np.median(face_pixels, axis=0)
+    skin = generic
+    if face is not None:
+        # This person's skin under this light: catches pale skin under a cool cast, and keeps
+        # out a brown jacket that the generic test would take for skin.
+        to_face = np.linalg.norm(lab - face, axis=2)
+        as_light = lab[..., 0] > face[0] - LIMB_DELTA_L  # a dark brown sleeve is darker
+        skin = person & ((to_face < FACE_DELTA_E) | (generic & as_light & (to_face < LIMB_DELTA_E)))
+    prepared = Crop(lab=lab, person=person, skin=skin, parts=parts, skin_measurable=measurable,
+                    face_visible=face is not None, height_px=h)
+    return prepared, face, eyes_row
