@@ -78,6 +78,9 @@ class Observation:
     embedding: np.ndarray  # (D,) float32, L2-normalized
     confidence: float = 1.0
     thumbnail: bytes | None = field(default=None, repr=False)  # JPEG
+    #: The describer's confidence in [0, 1] of each stated slot (empty: none given); the
+    #: clustering weighs each slot's vote by it.
+    slot_confidence: Mapping[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)

@@ -16,7 +16,7 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from robot_runtime.attributes import PersonAttributes
+from robot_runtime.attributes import ATTRIBUTE_KEYS, PersonAttributes
 
 EMBEDDING_DTYPES: tuple[str, ...] = ("float16", "int8")
 
@@ -112,6 +112,29 @@ def decode_attributes(text: str) -> PersonAttributes:
     if not isinstance(data, dict):
         raise ValueError(f"attributes: expected a JSON object, got {type(data).__name__}")
     return PersonAttributes.from_dict(data)
+
+
+def encode_slot_confidence(confidence: Mapping[str, float]) -> str:
+    """Compact JSON of per-slot confidences, rounded to 3 digits.
+
+    Raises:
+        ValueError: a slot outside the schema or a confidence outside [0, 1].
+    """
+    for slot, value in confidence.items():
+        if slot not in ATTRIBUTE_KEYS or not 0.0 <= float(value) <= 1.0:
+            raise ValueError(f"slot confidence: {slot}={value!r}")
+    return json.dumps({k: round(float(v), 3) for k, v in confidence.items()},
+                      separators=(",", ":"), sort_keys=True)
+
+
+def decode_slot_confidence(text: str) -> dict[str, float]:
+    """Inverse of :func:`encode_slot_confidence`; raises ``ValueError`` on junk."""
+    data = json.loads(text)
+    if not isinstance(data, dict):
+        raise ValueError(f"slot confidence: expected a JSON object, got {type(data).__name__}")
+    out = {str(k): float(v) for k, v in data.items()}
+    encode_slot_confidence(out)  # validates
+    return out
 
 
 def encode_votes(votes: Mapping[str, Mapping[str, float]]) -> str:

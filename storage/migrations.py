@@ -123,6 +123,11 @@ MIGRATIONS: tuple[Migration, ...] = (
             END""",
         ),
     ),
+    Migration(
+        2,
+        "observations: the describer's confidence per stated slot",
+        ("ALTER TABLE observations ADD COLUMN slot_confidence TEXT NOT NULL DEFAULT '{}'",),
+    ),
 )
 
 LATEST_VERSION = MIGRATIONS[-1].version

@@ -26,7 +26,7 @@ logger = logging.getLogger(__name__)
 
 _OBS_COLUMNS = (
     "obs_id, origin, seq, track_id, t, frame, x1, y1, x2, y2, text, attributes, embedding, "
-    "embedding_scale, confidence, thumbnail, cluster_id"
+    "embedding_scale, confidence, thumbnail, cluster_id, slot_confidence"
 )
 _CLUSTER_COLUMNS = (
     "cluster_id, summary, embedding, embedding_scale, attribute_votes, member_count, "
@@ -52,6 +52,7 @@ def rows_to_observations(rows: list[tuple]) -> list[Observation]:
             embedding=embedding,
             confidence=float(row[14]),
             thumbnail=row[15],
+            slot_confidence=codec.decode_slot_confidence(row[17]),
         )
         for row, embedding in zip(rows, embeddings, strict=True)
     ]

@@ -19,7 +19,7 @@ NoteOrigin = Callable[[sqlite3.Connection, str, int], None]
 #: Row layout of :func:`observation_row` (the ``observations`` columns, in order).
 OBSERVATION_COLUMNS = (
     "obs_id, origin, seq, cluster_id, track_id, t, frame, x1, y1, x2, y2, text, attributes, "
-    "embedding, embedding_scale, confidence, thumbnail"
+    "embedding, embedding_scale, confidence, thumbnail, slot_confidence"
 )
 _THUMBNAIL = 16
 _CHUNK = 500  # ids per "IN (...)" lookup, well under SQLite's variable limit
@@ -40,11 +40,16 @@ def observation_row(obs: Observation, cluster_id: str, dtype: str, max_thumbnail
     except ValueError as error:
         raise InputError(f"observation {obs.obs_id}: {error}") from None
     thumbnail = obs.thumbnail if obs.thumbnail and len(obs.thumbnail) <= max_thumbnail else None
+    try:
+        slot_confidence = codec.encode_slot_confidence(obs.slot_confidence)
+    except ValueError as error:
+        raise InputError(f"observation {obs.obs_id}: {error}") from None
     x1, y1, x2, y2 = (float(v) for v in obs.box)
     return (
         obs.obs_id, obs.origin, int(obs.seq), cluster_id, int(obs.track_id), float(obs.t),
         int(obs.frame), x1, y1, x2, y2, obs.text, codec.encode_attributes(obs.attributes),
         blob, scale, float(obs.confidence), thumbnail,
+        slot_confidence,
     )  # fmt: skip
 
 
@@ -114,7 +119,7 @@ def insert_observations(
     for cluster_id, members in by_cluster.items():
         _ensure_cluster(conn, cluster_id, members[0])
     conn.executemany(
-        f"INSERT INTO observations ({OBSERVATION_COLUMNS}) VALUES ({', '.join('?' * 17)})",
+        f"INSERT INTO observations ({OBSERVATION_COLUMNS}) VALUES ({', '.join('?' * 18)})",
         [r[:3] + (targets[r[3]],) + r[4:] for r in fresh.values()],
     )
     for cluster_id, members in by_cluster.items():

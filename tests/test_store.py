@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sqlite3
 import threading
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +41,19 @@ def test_observation_round_trip(store: Store) -> None:
     assert back.thumbnail == obs.thumbnail
     assert float(back.embedding @ obs.embedding) > 0.9999
     assert store.has_observation(obs.obs_id) and not store.has_observation("r1:999")
+    assert back.slot_confidence == {}
+
+
+def test_slot_confidences_round_trip_and_are_checked(store: Store) -> None:
+    obs = replace(make_observation(store.next_seq()),
+                  slot_confidence={"upper_color": 0.9123, "lower_type": 0.61})
+    store.add_observation(obs, "r1:c1")
+    (back,) = store.members("r1:c1")
+    assert back.slot_confidence == {"upper_color": 0.912, "lower_type": 0.61}
+    for bad in ({"upper_color": 1.5}, {"mood": 0.5}):
+        with pytest.raises(InputError):
+            store.add_observation(replace(obs, obs_id="r1:99", seq=99, slot_confidence=bad),
+                                  "r1:c1")
 
 
 @pytest.mark.parametrize("dtype", ["float16", "int8"])

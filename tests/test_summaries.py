@@ -9,6 +9,7 @@ from robot_runtime.config.describer import OpenAIBackendConfig
 from robot_runtime.config.summary import SummaryConfig
 from robot_runtime.perception.textparse import parse_attributes
 from robot_runtime.summaries import ConsensusSummarizer, OpenAISummarizer, build_summarizer
+from robot_runtime.summaries.consensus import consensus_attributes
 from robot_runtime.summaries.openai import SYSTEM_PROMPT
 from robot_runtime.types import Description
 from tests.support.openai_server import OpenAITestServer, Reply
@@ -39,6 +40,20 @@ def test_consensus_confidence_outweighs_count() -> None:
         desc(PA(upper_color="blue"), 0.9),
     ]
     assert "blue" in ConsensusSummarizer().summarize(members)
+
+
+def test_slot_confidence_weighs_each_slot() -> None:
+    """Two sure red views lose to one view whose describer was sure of blue, slot by slot."""
+    members = [
+        Description("x", PA(upper_color="red", lower_color="black"), 0.8, "attributes",
+                    slot_confidence={"upper_color": 0.1, "lower_color": 0.9}),
+        Description("x", PA(upper_color="red", lower_color="black"), 0.8, "attributes",
+                    slot_confidence={"upper_color": 0.1, "lower_color": 0.9}),
+        Description("x", PA(upper_color="blue", lower_color="gray"), 0.8, "attributes",
+                    slot_confidence={"upper_color": 0.9, "lower_color": 0.2}),
+    ]
+    found = consensus_attributes(members)
+    assert found.upper_color == "blue" and found.lower_color == "black"
 
 
 def test_consensus_without_attributes_keeps_a_text() -> None:

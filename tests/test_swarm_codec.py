@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import msgpack
 import numpy as np
 import pytest
@@ -63,6 +65,13 @@ def test_observation_round_trip_with_and_without_thumbnail() -> None:
     assert float(back.embedding @ obs.embedding) > 0.999
     private, _ = codec.decode_observation(codec.encode_observation(obs, "r1:c1", False))
     assert private.thumbnail is None
+    sure = replace(obs, slot_confidence={"upper_color": 0.8, "presentation": 0.55})
+    back, _ = codec.decode_observation(codec.unpack(codec.pack(
+        codec.encode_observation(sure, "r1:c1", False))))
+    assert back.slot_confidence == {"upper_color": 0.8, "presentation": 0.55}
+    old_peer = codec.encode_observation(obs, "r1:c1", False)
+    old_peer.pop("sc")
+    assert codec.decode_observation(old_peer)[0].slot_confidence == {}  # a peer without them
 
 
 def test_chunk_round_trip() -> None:
@@ -94,6 +103,10 @@ def test_chunk_round_trip() -> None:
         lambda b: b.update(tr="seven"),
         lambda b: b.pop("cl"),
         lambda b: b.update(th=123),
+        lambda b: b.update(sc={"upper_color": 2.0}),
+        lambda b: b.update(sc={"mood": 0.5}),
+        lambda b: b.update(sc=[0.5]),
+        lambda b: b.update(sc={"upper_color": True}),
     ],
 )
 def test_bad_observation_bodies(mutate) -> None:

@@ -53,7 +53,8 @@ SUMMARIES_PER_TICK = 32
 
 
 def _description(obs: Observation) -> Description:
-    return Description(obs.text, obs.attributes, obs.confidence, source="observation")
+    return Description(obs.text, obs.attributes, obs.confidence, source="observation",
+                       slot_confidence=obs.slot_confidence)
 
 
 class ClusterEngine:
@@ -234,7 +235,7 @@ class ClusterEngine:
             cluster_id=cluster_id,
             summary=summary,
             summary_embedding=self._embed_one(summary),
-            votes=votes_of(obs.attributes, obs.confidence),
+            votes=votes_of(obs.attributes, obs.confidence, obs.slot_confidence),
             centroid_sum=embedding.astype(np.float64),
             centroid_weight=1.0,
             member_count=1,
@@ -248,7 +249,7 @@ class ClusterEngine:
         return cluster_id
 
     def _join(self, state: ClusterState, obs: Observation, embedding: np.ndarray) -> None:
-        add_votes(state.votes, obs.attributes, obs.confidence)
+        add_votes(state.votes, obs.attributes, obs.confidence, obs.slot_confidence)
         state.centroid_sum = state.centroid_sum + embedding
         state.centroid_weight += 1.0
         state.member_count += 1

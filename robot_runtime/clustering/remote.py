@@ -26,7 +26,8 @@ logger = logging.getLogger(__name__)
 
 
 def _descriptions(members: Sequence[Observation]) -> list[Description]:
-    return [Description(o.text, o.attributes, o.confidence, source="observation") for o in members]
+    return [Description(o.text, o.attributes, o.confidence, source="observation",
+                        slot_confidence=o.slot_confidence) for o in members]
 
 
 def state_from_record(
@@ -92,14 +93,15 @@ def _add_members(
         if obs.obs_id in engine._seen:
             continue
         engine._seen.add(obs.obs_id, state.cluster_id)
-        add_votes(state.votes, obs.attributes, obs.confidence)
+        add_votes(state.votes, obs.attributes, obs.confidence, obs.slot_confidence)
         state.centroid_sum = state.centroid_sum + normalize(obs.embedding)
         state.centroid_weight += 1.0
         state.member_count += 1
         state.first_seen = min(state.first_seen, obs.t)
         state.last_seen = max(state.last_seen, obs.t)
         state.robots.add(obs.origin)
-        state.recent.append(Description(obs.text, obs.attributes, obs.confidence, "observation"))
+        state.recent.append(Description(obs.text, obs.attributes, obs.confidence, "observation",
+                                        slot_confidence=obs.slot_confidence))
     state.revision += 1
 
 

@@ -74,9 +74,22 @@ NEAR_TYPES: frozenset[frozenset[str]] = frozenset(
 ACCESSORY_ABSENT_SCORE = -0.3
 
 
-def add_votes(votes: Votes, attributes: PersonAttributes, weight: float = 1.0) -> None:
-    """Add one description's known slots to ``votes`` in place (``weight`` = its confidence)."""
+def add_votes(votes: Votes, attributes: PersonAttributes, weight: float = 1.0,
+              slot_confidence: Mapping[str, float] | None = None) -> None:
+    """Add one description's known slots to ``votes`` in place.
+
+    Args:
+        votes: the votes to add to.
+        attributes: the description's attributes.
+        weight: the description's confidence.
+        slot_confidence: per-slot confidences in [0, 1] (a slot's vote is ``weight`` times its
+            own confidence); a slot not in it, or None, votes with ``weight`` alone.
+    """
     for key, value in attributes.known().items():
+        if slot_confidence is not None and key in slot_confidence:
+            add_votes(votes, PersonAttributes(**{key: value}),  # type: ignore[arg-type]
+                      weight * max(float(slot_confidence[key]), 1e-3))
+            continue
         slot = votes.setdefault(key, {})
         if key == "accessories":
             slot[KNOWN_ACCESSORIES] = slot.get(KNOWN_ACCESSORIES, 0.0) + weight
@@ -86,10 +99,11 @@ def add_votes(votes: Votes, attributes: PersonAttributes, weight: float = 1.0) -
             slot[str(value)] = slot.get(str(value), 0.0) + weight
 
 
-def votes_of(attributes: PersonAttributes, weight: float = 1.0) -> Votes:
-    """The votes of a single description."""
+def votes_of(attributes: PersonAttributes, weight: float = 1.0,
+             slot_confidence: Mapping[str, float] | None = None) -> Votes:
+    """The votes of a single description (see :func:`add_votes`)."""
     votes: Votes = {}
-    add_votes(votes, attributes, weight)
+    add_votes(votes, attributes, weight, slot_confidence)
     return votes
 
 

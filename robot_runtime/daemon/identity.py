@@ -89,7 +89,7 @@ class IdentityStage:
             obs_id=f"{self.robot_id}:{seq}", origin=self.robot_id, seq=seq,
             track_id=crop.track_id, t=crop.t, frame=crop.frame, box=crop.box,
             text=description.text, attributes=description.attributes, embedding=embedding,
-            confidence=description.confidence,
+            confidence=description.confidence, slot_confidence=dict(description.slot_confidence),
             thumbnail=encode_thumbnail(crop.image, self._config.thumbnail_height_px,
                                        self._config.thumbnail_quality, self._max_thumbnail),
         )

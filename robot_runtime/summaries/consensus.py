@@ -1,6 +1,7 @@
 """Consensus summary: a confidence-weighted vote over the members' attributes, phrased canonically.
 
-Each member description votes for its known slots with weight ``confidence``; per slot the heaviest
+Each member description votes for its known slots with weight ``confidence`` (times the slot's own
+confidence when the describer gave one); per slot the heaviest
 value wins (accessories: kept when seen in at least half of the views that knew them), and the
 result is worded by the describer's canonical phraser, which the text parser reads back exactly, so
 a query and a summary meet on the same slots. Pure: standard library only.
@@ -23,7 +24,8 @@ def consensus_attributes(descriptions: Sequence[Description]) -> PersonAttribute
     """Weighted-vote attributes of several descriptions (empty input: all unknown)."""
     votes: Votes = {}
     for description in descriptions:
-        add_votes(votes, description.attributes, max(description.confidence, 1e-3))
+        add_votes(votes, description.attributes, max(description.confidence, 1e-3),
+                  description.slot_confidence)
     return top_attributes(votes)
 
 

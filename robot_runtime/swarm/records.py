@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from robot_runtime.attributes import PersonAttributes
+from robot_runtime.attributes import ATTRIBUTE_KEYS, PersonAttributes
 from robot_runtime.errors import ProtocolError
 from robot_runtime.swarm.fields import (
     MAX_ID,
@@ -39,6 +39,7 @@ def encode_observation(obs: Observation, cluster_id: str, with_thumbnail: bool) 
         "a": obs.attributes.to_dict(),
         "e": encode_embedding(obs.embedding),
         "c": obs.confidence,
+        "sc": dict(obs.slot_confidence),
         "cl": cluster_id,
         "th": obs.thumbnail if with_thumbnail and obs.thumbnail else None,
     }
@@ -77,8 +78,22 @@ def decode_observation(body: Any) -> tuple[Observation, str]:
         embedding=decode_embedding(body.get("e")),
         confidence=number(body, "c"),
         thumbnail=thumbnail,
+        slot_confidence=_slot_confidence(body.get("sc", {})),
     )
     return obs, ident(body, "cl")
+
+
+def _slot_confidence(value: Any) -> dict[str, float]:
+    """Per-slot confidences of a peer's observation: slots of the schema, numbers in [0, 1]."""
+    if not isinstance(value, dict) or len(value) > len(ATTRIBUTE_KEYS):
+        raise ProtocolError("observation: slot confidences must be a small map")
+    out = {}
+    for slot, confidence in value.items():
+        if (slot not in ATTRIBUTE_KEYS or isinstance(confidence, bool)
+                or not isinstance(confidence, int | float) or not 0.0 <= confidence <= 1.0):
+            raise ProtocolError(f"observation: bad slot confidence {slot!r}={confidence!r}")
+        out[slot] = float(confidence)
+    return out
 
 
 def encode_cluster(record: ClusterRecord) -> dict[str, Any]:
