@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import json
 import threading
 from collections.abc import Iterator
 
@@ -13,6 +14,8 @@ import pytest
 from robot_runtime.config.describer import DescriberConfig, OpenAIBackendConfig
 from robot_runtime.errors import InputError
 from robot_runtime.perception.describers import OpenAIDescriber, build_describer
+from robot_runtime.perception.describers.vlm_slots import parse_slots
+from robot_runtime.perception.textparse import parse_attributes
 from tests.support.openai_server import OpenAITestServer, RecordedRequest, Reply
 from tests.support.person_crops import draw_person
 from tests.test_describer_attributes import PEOPLE
@@ -44,7 +47,11 @@ def test_request_shape(server: OpenAITestServer, monkeypatch: pytest.MonkeyPatch
     assert request.method == "POST" and request.path == "/v1/chat/completions"
     assert request.headers["Authorization"] == "Bearer sk-123"
     body = request.body
-    assert body["model"] == "smolvlm" and body["stream"] is False and body["max_tokens"] == 96
+    assert body["model"] == "smolvlm" and body["stream"] is False and body["max_tokens"] == 192
+    schema = body["response_format"]["json_schema"]["schema"]
+    assert body["response_format"]["type"] == "json_schema"
+    assert "not visible" in schema["properties"]["lower_type"]["enum"]
+    assert set(schema["required"]) >= {"upper_color", "sleeves", "lower_type", "shoes_color"}
     [message] = body["messages"]
     assert message["role"] == "user"
     text_part, image_part = message["content"]
@@ -146,3 +153,52 @@ def test_build_describer_uses_the_section(server: OpenAITestServer) -> None:
     assert describer.fallback.phraser.mode == "varied"
     server.script(Reply(status=503))
     assert describer.describe(CROP).source == "attributes(fallback)"
+
+
+def test_json_slots_reply(server: OpenAITestServer) -> None:
+    slots = {"presentation": "not visible", "upper_color": "red", "upper_type": "t-shirt",
+             "sleeves": "short", "lower_type": "not visible", "lower_color": "not visible",
+             "shoes_color": "not visible", "hair_color": "Brown", "accessories": ["backpack"]}
+    server.script(Reply(text=json.dumps(slots)))
+    description = make(server).describe(CROP)
+    assert description.source == "openai"
+    found = description.attributes
+    assert (found.upper_color, found.upper_type, found.sleeves) == ("red", "t-shirt", "short")
+    assert found.hair_color == "brown" and found.accessories == frozenset({"backpack"})
+    assert found.lower_type is None and found.presentation is None  # "not visible"
+    assert parse_attributes(description.text) == found  # the sentence reads back to the slots
+
+
+def test_server_without_json_schema_is_asked_for_sentences(server: OpenAITestServer) -> None:
+    def responder(request: RecordedRequest) -> Reply:
+        if "response_format" in request.body:
+            return Reply(status=400)
+        return Reply(text="a woman in a red t-shirt and blue jeans")
+
+    server.set_responder(responder)
+    describer = make(server)
+    for _ in range(2):
+        description = describer.describe(CROP)
+        assert description.source == "openai" and description.attributes.lower_type == "jeans"
+    asked = ["response_format" in r.body for r in server.requests]
+    assert asked == [True, False, False]  # refused once, then sentences only
+
+
+def test_text_mode_sends_no_response_format(server: OpenAITestServer) -> None:
+    make(server, response_format="text").describe(CROP)
+    [request] = server.requests
+    assert "response_format" not in request.body and request.body["max_tokens"] == 96
+
+
+@pytest.mark.parametrize(("text", "expected"), [
+    ('{"upper_color": "navy", "sleeves": "long"}', {"upper_color": "navy", "sleeves": "long"}),
+    ('```json\n{"lower_type": "skirt"}\n```', {"lower_type": "skirt"}),
+    ('{"upper_color": "crimson", "mood": "happy"}', {}),
+    ('{"upper_color": 3, "accessories": "hat"}', {}),
+    ("a man in a navy jacket", None),
+    ("[1, 2]", None),
+    ('{"upper_color": "red"', None),
+])
+def test_parse_slots(text: str, expected: dict | None) -> None:
+    found = parse_slots(text)
+    assert (found if found is None else found.known()) == expected

@@ -25,6 +25,9 @@ class OpenAIBackendConfig(Section):
         448, ge=32, le=2048, description="Crops are downscaled to fit this side before sending [px]"
     )
     temperature: float = Field(0.0, ge=0.0, le=2.0, description="Sampling temperature")
+    response_format: Literal["json_schema", "text"] = Field(
+        "json_schema", description="Ask for the slots as JSON (response_format json_schema; a "
+        "server that refuses it is asked for a sentence), or for a sentence")
     prompt: str = Field(
         "Describe this person's visible appearance in one sentence: presentation, hair, upper "
         "garment type and colour, lower garment type and colour, shoes, accessories.",

@@ -191,6 +191,11 @@ class OpenAITestServer:
     def set_default(self, reply: Reply) -> None:
         self._server.state.default = reply
 
+    def set_responder(self, responder: Callable[[RecordedRequest], Reply] | None) -> None:
+        """Answer unscripted requests with ``responder(request)`` (None: the default)."""
+        with self._server.state.lock:
+            self._server.state.responder = responder
+
     def start(self) -> OpenAITestServer:
         self._thread.start()
         return self

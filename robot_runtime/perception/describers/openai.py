@@ -2,12 +2,15 @@
 
 llama.cpp ``llama-server --mmproj``, Ollama and vLLM all accept a user message whose content is a
 text part and an ``image_url`` part holding a ``data:image/jpeg;base64,...`` URL. The crop is
-JPEG-encoded (downscaled to ``max_image_side``), sent with streaming off, and the reply sentence
-goes through the text parser onto the shared attributes. A timeout, an HTTP error, a dropped
-connection or a junk reply (not JSON, no text, or text naming no attribute) never fails the
-pipeline: that crop is described by the built-in attribute describer instead, marked
-``source="attributes(fallback)"``, and counted. At most ``concurrency`` requests are in flight
-(a semaphore, shared by every thread that calls :meth:`OpenAIDescriber.describe`).
+JPEG-encoded (downscaled to ``max_image_side``) and sent with streaming off. With
+``response_format = "json_schema"`` (the default) the request asks for the attribute slots as one
+JSON object (:mod:`.vlm_slots`); a server that refuses the field (HTTP 400) is asked for a
+sentence from then on. Either reply is parsed: a JSON object slot by slot, a sentence by the text
+parser. A timeout, an HTTP error, a dropped connection or a junk reply (not JSON, no text, or
+text naming no attribute) never fails the pipeline: that crop is described by the built-in
+attribute describer instead, marked ``source="attributes(fallback)"``, and counted. At most
+``concurrency`` requests are in flight (a semaphore, shared by every thread that calls
+:meth:`OpenAIDescriber.describe`).
 
 Adapter module: stdlib ``urllib`` for HTTP, cv2 for JPEG encoding.
 """
@@ -32,7 +35,9 @@ import numpy as np
 
 from robot_runtime.config.describer import OpenAIBackendConfig
 from robot_runtime.errors import BackendError
+from robot_runtime.perception.describers import vlm_slots
 from robot_runtime.perception.describers.attributes import AttributeDescriber, check_crop
+from robot_runtime.perception.describers.phrasing import canonical_sentence
 from robot_runtime.perception.textparse import parse_attributes
 from robot_runtime.types import Description
 
@@ -40,6 +45,7 @@ logger = logging.getLogger(__name__)
 
 MAX_REPLY_BYTES = 256 * 1024  # larger replies are junk for a one-sentence answer
 LOG_EVERY = 100  # log one fallback in this many
+JSON_MAX_TOKENS = 192  # a JSON object of twelve slots needs more tokens than a sentence
 
 
 def encode_crop(crop: np.ndarray, max_side: int, quality: int) -> str:
@@ -87,6 +93,7 @@ class OpenAIDescriber:
         self._slots = threading.BoundedSemaphore(config.concurrency)
         self._lock = threading.Lock()
         self.counts: Counter[str] = Counter()  # requests, ok, fallback, and one key per failure
+        self._ask_json = config.response_format == "json_schema"
 
     def describe(self, crop: np.ndarray) -> Description:
         """Describe one crop through the server (or the fallback); never raises on server faults.
@@ -97,10 +104,13 @@ class OpenAIDescriber:
         check_crop(crop)
         try:
             with self._slots:
-                text = self._request(crop)
-            attributes = parse_attributes(text)
+                text = self._request_slots(crop)
+            slots = vlm_slots.parse_slots(text)
+            attributes = parse_attributes(text) if slots is None else slots
             if not attributes.known():
                 raise BackendError(f"reply names no attribute: {text[:80]!r}")
+            if slots is not None:  # a JSON answer: say it as the canonical sentence
+                text = canonical_sentence(attributes)
         except BackendError as error:
             return self._fall_back(crop, error)
         self._count("ok")
@@ -132,28 +142,49 @@ class OpenAIDescriber:
                            error, n)
         described = self.fallback.describe(crop)
         return Description(text=described.text, attributes=described.attributes,
-                           confidence=described.confidence, source="attributes(fallback)")
+                           confidence=described.confidence, source="attributes(fallback)",
+                           slot_confidence=described.slot_confidence)
 
-    def _body(self, crop: np.ndarray) -> bytes:
+    def _request_slots(self, crop: np.ndarray) -> str:
+        """The reply to a JSON-slot request, or to a sentence request once the server has
+        refused ``response_format`` (HTTP 400)."""
+        if not self._ask_json:
+            return self._request(crop, as_json=False)
+        try:
+            return self._request(crop, as_json=True)
+        except BackendError as error:
+            if not str(error).startswith("http 400"):
+                raise
+            with self._lock:
+                self._ask_json = False
+            logger.warning("%s refused response_format json_schema (%s): asking for sentences",
+                           self.url, error)
+            return self._request(crop, as_json=False)
+
+    def _body(self, crop: np.ndarray, as_json: bool) -> bytes:
         cfg = self.config
         image = encode_crop(crop, cfg.max_image_side, cfg.jpeg_quality)
         message = {"role": "user", "content": [
-            {"type": "text", "text": cfg.prompt},
+            {"type": "text", "text": vlm_slots.JSON_PROMPT if as_json else cfg.prompt},
             {"type": "image_url", "image_url": {"url": image}},
         ]}
-        body = {"model": cfg.model, "messages": [message], "max_tokens": cfg.max_tokens,
-                "temperature": cfg.temperature, "stream": False}
+        body: dict[str, Any] = {"model": cfg.model, "messages": [message],
+                                "max_tokens": cfg.max_tokens, "temperature": cfg.temperature,
+                                "stream": False}
+        if as_json:
+            body["response_format"] = vlm_slots.response_format()
+            body["max_tokens"] = max(cfg.max_tokens, JSON_MAX_TOKENS)
         return json.dumps(body).encode()
 
-    def _request(self, crop: np.ndarray) -> str:
+    def _request(self, crop: np.ndarray, as_json: bool = False) -> str:
         """POST one chat completion; every failure becomes a :class:`BackendError`."""
         self._count("requests")
         headers = {"Content-Type": "application/json", "Accept": "application/json"}
         key = os.environ.get(self.config.api_key_env, "") if self.config.api_key_env else ""
         if key:
             headers["Authorization"] = f"Bearer {key}"
-        request = urllib.request.Request(self.url, data=self._body(crop), headers=headers,
-                                         method="POST")
+        request = urllib.request.Request(self.url, data=self._body(crop, as_json),
+                                         headers=headers, method="POST")
         try:
             with urllib.request.urlopen(request, timeout=self.config.timeout_s) as response:
                 raw = response.read(MAX_REPLY_BYTES + 1)
