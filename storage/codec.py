@@ -120,6 +120,8 @@ def encode_slot_confidence(confidence: Mapping[str, float]) -> str:
     Raises:
         ValueError: a slot outside the schema or a confidence outside [0, 1].
     """
+    if not confidence:
+        return "{}"
     for slot, value in confidence.items():
         if slot not in ATTRIBUTE_KEYS or not 0.0 <= float(value) <= 1.0:
             raise ValueError(f"slot confidence: {slot}={value!r}")

@@ -128,7 +128,8 @@ def test_a_torso_without_shoulders_says_no_top() -> None:
     crop = _painted({"torso": RED}, set())
     parts = part_masks(Pose(pose.keypoints, pose.visibility, presence, pose.mask, 0.9), 200, 80)
     seen = measure(Crop(crop.lab, crop.person, crop.skin, parts), 1.0, None)
-    assert "upper_color" not in seen.values and "lower_color" not in seen.values
+    assert "upper_color" not in seen.values and "upper_pattern" not in seen.values
+    assert seen.values.get("lower_color") == "gray"  # from the shins, which are seen
 
 
 @pytest.fixture(scope="module")
@@ -168,8 +169,8 @@ def test_no_pose_on_a_blank_crop(pose_model: LiteRtPose) -> None:
 
 
 #: Measured on the real set (67 crops, `tdsp eval describer --set real`): pooled precision
-#: 0.899, coverage 0.700 over the four target slots. Floors a few points below.
-REAL_FLOORS = {"precision": 0.86, "coverage": 0.66}
+#: 0.922, coverage 0.810 over the four target slots. Floors a few points below.
+REAL_FLOORS = {"precision": 0.88, "coverage": 0.76}
 
 
 def test_real_set_floors(real_set: list, pose_model: LiteRtPose) -> None:
@@ -182,5 +183,5 @@ def test_real_set_floors(real_set: list, pose_model: LiteRtPose) -> None:
     precision, coverage = scores.pooled(TARGET_SLOTS)
     assert precision >= REAL_FLOORS["precision"], scores.table()
     assert coverage >= REAL_FLOORS["coverage"], scores.table()
-    for slot in ("lower_type", "lower_color", "shoes_color"):  # nothing below an upper body
+    for slot in ("sleeves", "lower_type", "lower_color", "shoes_color"):  # not in the picture
         assert scores.outside[slot] == 0, scores.table()

@@ -42,7 +42,7 @@ LIMB_TRIM: Final[float] = 0.15
 #: Share of the bone trimmed at the far end instead, per part: the hand is skin whatever the
 #: sleeves, and a small crop's hand spreads over the wrist end of the forearm.
 END_TRIM: Final[dict[str, float]] = {"forearms": 0.35}
-MIN_PRESENCE: Final[float] = 0.5  # a keypoint less likely than this to be in the image: unseen
+MIN_PRESENCE: Final[float] = 0.7  # a keypoint less likely than this to be in the image: unseen
 MIN_VISIBILITY: Final[float] = 0.5  # ... or less likely than this to be unoccluded
 GAP_CLEARANCE: Final[float] = 0.7  # the thigh gap keeps this share of a thigh radius off a bone
 MAX_KNEE_SPREAD: Final[float] = 1.6  # knees farther apart than this x the hips: legs spread

@@ -9,6 +9,10 @@ alone, so sensor noise on a gray never turns it navy or beige. (Measured on rend
 plain CIE76 named upper/lower garments right 85 % / 87 % of the time, versus 74 % / 72 % for an
 earlier scheme that decided achromatic pixels first by relative chroma.)
 
+Garments measured on body parts (the pose describer, :mod:`.describers.seen`) are named by
+:func:`name_garment` instead: hue angle, chroma and lightness bins, the way people name colours,
+not the distance to a palette the HIL world also renders from.
+
 Adapter module: uses cv2 for the colour conversion.
 """
 

@@ -1,21 +1,30 @@
-"""The built-in describer: a person crop -> attributes from colours and body regions, no weights.
+"""The built-in describer: a person crop -> attributes measured on its pixels, no VLM.
 
-Measurements come from :mod:`.regions` (bands of standing-person proportions of the person's
-extent in the crop); the decisions here turn them into attributes:
+Two ways to find the body parts:
+
+- with a pose model (the default, ``[describer] pose = "blazepose"``): keypoints and a person
+  mask locate head, torso, arms, forearms, hips, thighs, knees, shins and feet; every slot is
+  measured on its own part's pixels and stated only when that part is in the crop and the slot's
+  confidence is high enough (:mod:`.seen`, :mod:`.parts_crop`, :mod:`..body_parts`);
+- without one (``pose = "none"``): fixed bands of a standing full-body box (:mod:`.regions`)
+  and the decisions below, kept for machines without the pose model. They were tuned on the HIL
+  renderer and read some of its drawing conventions (a belt means a shirt, a faded knee streak
+  jeans, a hem at 0.51 of the height a jacket), so they describe real people poorly
+  (docs/results.md, issue 12); the pose path reads none of them.
+
+Band decisions:
 
 - colours: the vote winner of each garment band (:mod:`robot_runtime.perception.colors`);
   a striped top is named by its base colour, not its stripes;
 - sleeves: the top's colour is much narrower at the forearms than at the upper arms when the
-  forearms are bare (this holds for pale skin under a colour cast, where skin tests fail);
+  forearms are bare;
 - lower type: shins unlike the lower garment are bare legs, bare thighs too make shorts, else a
   skirt; covered legs in a denim colour with a faded streak at the knees are jeans, else
   trousers;
-- upper type: a skirt in the top's colour is a dress; the top's colour sticking out beside the
-  head is a hood (hoodie); a thin band unlike both garments at the waist is a belt over a
-  tucked-in shirt; then short sleeves are a t-shirt; a top ending low over the hips, or open
-  over a contrasting layer at the chest, a jacket; otherwise a sweater. The cues are the ones
-  real garments show and the HIL renderer draws (:mod:`hil.render.garments`); an arm over the
-  belt or a top as dark as the trousers hides them, so expect confusions there;
+- upper type: a skirt in the top's colour is a dress; the top's colour beside the head is a
+  hood; a thin band unlike both garments at the waist is a belt over a tucked-in shirt; short
+  sleeves are a t-shirt; a top ending low over the hips, or open at the chest, a jacket;
+  otherwise a sweater;
 - presentation only from weak cues (long hair, skirt, dress -> woman; short hair with trousers
   -> man), which lowers the confidence instead of pretending to know.
 

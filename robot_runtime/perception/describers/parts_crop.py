@@ -29,7 +29,7 @@ MIN_FACE_PIXELS: Final[int] = 6
 MIN_FACE_CROP_PX: Final[int] = 100  # in smaller crops the face is a few blurred pixels [px]
 LIMB_DELTA_E: Final[float] = 30.0  # skin-like pixels this close to the face: limbs in shade
 LIMB_DELTA_L: Final[float] = 12.0  # ... and at most this much darker than it
-GREY_CHROMA: Final[float] = 2.0  # person pixels' median chroma below this: a grey-scale image
+GREY_CHROMA: Final[float] = 2.0  # the crop's 95th-percentile chroma below this: grey-scale
 MAX_BACKGROUND_CHROMA: Final[float] = 25.0  # a more colourful background (grass) is not gray
 
 
@@ -64,8 +64,8 @@ def prepare(crop: np.ndarray, pose: Pose) -> tuple[Crop, np.ndarray | None, floa
     mask = cv2.resize(pose.mask, (width, WORK_HEIGHT), interpolation=cv2.INTER_LINEAR)
     lab = colors.to_lab(white_balance(small, mask < BACKGROUND))
     person = mask > PERSON
-    chroma = np.hypot(lab[..., 1], lab[..., 2])
-    measurable = bool(person.any() and float(np.median(chroma[person])) >= GREY_CHROMA)
+    # A grey-scale picture has no chroma anywhere (a person in black has none on the clothes).
+    measurable = float(np.percentile(np.hypot(lab[..., 1], lab[..., 2]), 95)) >= GREY_CHROMA
     generic = colors.skin_like(lab.reshape(-1, 3)).reshape(lab.shape[:2]) & person
     parts = part_masks(pose, WORK_HEIGHT, width)
     face, eyes_row = None, None

@@ -15,7 +15,8 @@ all. The cues are those of real garments:
 - hair: non-skin pixels of the head disc; long when hair-coloured pixels fall beside the neck;
 - presentation: only a skirt or a dress counts as strong evidence (long hair alone does not).
 
-Pure: numpy only (colour conversion is done by the caller).
+Numpy only, plus the colour naming of :mod:`robot_runtime.perception.colors` (its cv2 import
+serves the Lab conversion, which the caller does: :mod:`.parts_crop`).
 """
 
 from __future__ import annotations
@@ -149,12 +150,11 @@ def measure(crop: Crop, pose_score: float, eyes_row: float | None) -> Seen:
 
 
 def _lower_colour(crop: Crop) -> tuple[str | None, float]:
-    """The lower garment's colour where it is not hidden by a long top: the knees and shins
-    when they are covered, else (shorts, a skirt) the hips and thighs."""
-    covered = [p for p in ("knees", "shins") if crop.parts.seen[p]
-               and (_skin_share(crop, p) or 0.0) <= COVERED_SKIN]
-    if len(covered) == 2:
-        name, share = _colour(crop, ("knees", "shins"))
+    """The lower garment's colour where no long top or coat hides it: the shins when they are
+    covered, else (shorts, a skirt, shins unseen) the hips and thighs."""
+    shins = _skin_share(crop, "shins") if crop.parts.seen["shins"] else None
+    if shins is not None and shins <= COVERED_SKIN:
+        name, share = _colour(crop, ("shins",))
         if name is not None:
             return name, share
     return _colour(crop, ("hips", "thighs"))
