@@ -10,8 +10,9 @@ MediaPipe's own pipeline finds the person with ``pose_detection.tflite`` first; 
 detector's box is the region of interest: the crop is centred on a square canvas a little larger
 than its long side (the landmark model expects the body to fill ~85 % of its input). A wide crop
 (shorter than ``UPPER_BODY_ASPECT`` times its width: a person close to the camera, cut at the
-waist or the chest) is also tried placed at the top of a canvas ``UPPER_BODY_SCALE`` times its
-long side, leaving room for the unseen legs, and the layout with the higher pose score wins.
+waist or the chest) can also be placed at the top of a canvas ``UPPER_BODY_SCALE`` times its
+long side, leaving room for the unseen legs: the layout its aspect makes likelier runs first, the
+other only when the first's pose score is below ``CONVINCING``, and the higher score wins.
 
 Adapter module: ai_edge_litert and cv2.
 """
@@ -40,6 +41,7 @@ UPPER_BODY_ASPECT: Final[float] = 1.5  # crops with height / width below this tr
 #: person seen in a wide box).
 NEAR_TIE: Final[float] = 0.02
 TIE_ASPECT: Final[float] = 1.2
+CONVINCING: Final[float] = 0.9  # a first layout this sure is kept without trying the other
 MIN_CROP_SIDE: Final[int] = 16  # smaller crops get no pose [px]
 OUTPUT_STRIDE: Final[int] = 5  # x, y, z, visibility, presence per landmark
 
@@ -104,12 +106,20 @@ class LiteRtPose:
         h, w = crop.shape[:2]
         if min(h, w) < MIN_CROP_SIDE:
             return None
-        best = self._run(crop, FULL_BODY_SCALE, None)
-        if h < UPPER_BODY_ASPECT * w:
-            upper = self._run(crop, UPPER_BODY_SCALE, UPPER_BODY_TOP)
-            margin = NEAR_TIE if h < TIE_ASPECT * w else -NEAR_TIE
-            if upper.score >= best.score - margin:
-                best = upper
+        if h >= UPPER_BODY_ASPECT * w:  # a standing person: one inference
+            best = self._run(crop, FULL_BODY_SCALE, None)
+            return best if best.score >= self.min_score else None
+        # A wide crop: the likelier layout first, the other only when it is not convincing.
+        layouts = [(FULL_BODY_SCALE, None), (UPPER_BODY_SCALE, UPPER_BODY_TOP)]
+        upper_first = h < TIE_ASPECT * w
+        if upper_first:
+            layouts.reverse()
+        first = self._run(crop, *layouts[0])
+        if first.score >= CONVINCING:
+            return first
+        second = self._run(crop, *layouts[1])
+        margin = NEAR_TIE if upper_first else -NEAR_TIE
+        best = first if first.score >= second.score - margin else second
         return best if best.score >= self.min_score else None
 
     def _run(self, crop: np.ndarray, scale: float, top: float | None) -> Pose:
