@@ -143,8 +143,8 @@ def load_real_set(testdata: Path, labels: Path = LABELS) -> list[RealSample]:
         path = source_path(name, testdata)
         if not path.exists():
             raise InputError(f"{path} is missing: run `make install`")
-        for index, frame in _video_frames(path, wanted).items():
-            images[(name, index)] = frame
+        for index, decoded in _video_frames(path, wanted).items():
+            images[(name, index)] = decoded
     samples = []
     for row in rows:
         frame = int(row["frame"]) if row["frame"] else None

@@ -91,9 +91,9 @@ class SlotScores:
             if not (self.visible[slot] or self.outside[slot]):
                 continue
             said = self.stated[slot] + self.outside[slot]
-            precision = f"{self.precision(slot):.3f}" if said else "-"
+            shown = f"{self.precision(slot):.3f}" if said else "-"
             lines.append(
-                f"{slot:<14}{precision:>10}{f'{self.right[slot]}/{said}':>12}"
+                f"{slot:<14}{shown:>10}{f'{self.right[slot]}/{said}':>12}"
                 f"{self.coverage(slot):>10.3f}"
                 f"{f'{self.stated[slot]}/{self.visible[slot]}':>14}{self.outside[slot]:>9}")
         precision, coverage = self.pooled(TARGET_SLOTS)

@@ -198,7 +198,7 @@ def classify_garment_pixels(lab: np.ndarray) -> np.ndarray:
         (hue >= 305) & (hue < 335) & (light < 60), "purple",
     ]
     for condition, name in zip(rules[::2], rules[1::2], strict=True):
-        out[chromatic & condition] = index[name]  # type: ignore[index]
+        out[chromatic & condition] = index[name]
     return out
 
 
