@@ -89,3 +89,8 @@ def test_eval_describer_missing_testdata(tmp_path: Path,
                                          capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["eval", "describer", "--set", "real", "--testdata", str(tmp_path)]) == 1
     assert "make install" in capsys.readouterr().err
+
+
+def test_eval_describer_unknown_backend(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["eval", "describer", "--describer", "gpt9"]) == 1
+    assert "--describer" in capsys.readouterr().err

@@ -53,7 +53,12 @@ def run_describer(args: argparse.Namespace) -> int:
 
     if args.frames < 1:
         raise InputError(f"--frames must be >= 1, got {args.frames}")
-    describer = build_describer(DescriberConfig.model_validate({"name": args.describer}))
+    try:
+        config = DescriberConfig.model_validate({"name": args.describer})
+    except ValueError:
+        raise InputError(f"--describer: expected attributes or openai, got {args.describer!r}"
+                         ) from None
+    describer = build_describer(config)
     scores = SlotScores()
     if args.image_set == "real":
         testdata = Path(args.testdata) if args.testdata else REPO / ".cache" / "testdata"
