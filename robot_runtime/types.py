@@ -8,6 +8,7 @@ embeddings are float32 and L2-normalized.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -61,6 +62,8 @@ class Description:
     attributes: PersonAttributes
     confidence: float
     source: str  # describer name, e.g. "attributes", "openai", "attributes(fallback)"
+    #: Confidence in [0, 1] of each stated slot (empty: the describer gives none per slot).
+    slot_confidence: Mapping[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,6 +85,9 @@ class Observation:
     embedding: np.ndarray  # (D,) float32, L2-normalized
     confidence: float = 1.0
     thumbnail: bytes | None = field(default=None, repr=False)  # JPEG
+    #: The describer's confidence in [0, 1] of each stated slot (empty: none given); the
+    #: clustering weighs each slot's vote by it.
+    slot_confidence: Mapping[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)

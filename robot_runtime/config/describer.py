@@ -25,6 +25,9 @@ class OpenAIBackendConfig(Section):
         448, ge=32, le=2048, description="Crops are downscaled to fit this side before sending [px]"
     )
     temperature: float = Field(0.0, ge=0.0, le=2.0, description="Sampling temperature")
+    response_format: Literal["json_schema", "text"] = Field(
+        "json_schema", description="Ask for the slots as JSON (response_format json_schema; a "
+        "server that refuses it is asked for a sentence), or for a sentence")
     prompt: str = Field(
         "Describe this person's visible appearance in one sentence: presentation, hair, upper "
         "garment type and colour, lower garment type and colour, shoes, accessories.",
@@ -39,4 +42,10 @@ class DescriberConfig(Section):
         "canonical", description="'varied' words the same attributes differently per view"
     )
     seed: int = Field(0, ge=0, description="Seed of the varied phrasing")
+    pose: Literal["blazepose", "none"] = Field(
+        "none", description="'blazepose': body parts from BlazePose keypoints + mask (LiteRT; "
+        "better on real people, not yet on the HIL's renderer, +30 ms a crop), or 'none': fixed "
+        "bands of a standing full-body box (no model)")
+    min_slot_confidence: float = Field(
+        0.5, ge=0.0, le=1.0, description="Slots less confident than this are not stated [0, 1]")
     openai: OpenAIBackendConfig = OpenAIBackendConfig()
