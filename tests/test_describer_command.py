@@ -37,14 +37,17 @@ def test_describe_json(scene: Path, tmp_path: Path, capsys: pytest.CaptureFixtur
     assert 0.0 < result["confidence"] <= 1.0
 
 
-def test_describe_real_photo_says_only_what_is_seen(capsys: pytest.CaptureFixture[str]) -> None:
-    """The default describer (keypoints + mask) on an upper-body photo (matplotlib's Grace
-    Hopper, in uniform): no trousers, skirt or shoes outside the picture, a confidence per
-    stated slot."""
+def test_describe_real_photo_says_only_what_is_seen(capsys: pytest.CaptureFixture[str],
+                                                    tmp_path: Path) -> None:
+    """The keypoint + mask describer on an upper-body photo (matplotlib's Grace Hopper, in
+    uniform): no trousers, skirt or shoes outside the picture, a confidence per stated slot."""
     import matplotlib
 
     photo = Path(matplotlib.get_data_path()) / "sample_data" / "grace_hopper.jpg"
-    assert main(["describe", str(photo), "--box", "0,0,512,600", "--json"]) == 0
+    config = tmp_path / "robot.toml"
+    config.write_text('[describer]\npose = "blazepose"\n')
+    assert main(["describe", str(photo), "--box", "0,0,512,600", "--json",
+                 "--config", str(config)]) == 0
     result = json.loads(capsys.readouterr().out)
     attributes = result["attributes"]
     assert attributes["lower_type"] is None and attributes["shoes_color"] is None

@@ -23,6 +23,7 @@ from hil.runner.experiment import (
     summarize,
     validate_grid,
 )
+from robot_runtime.config.detector import DEFAULT_INPUT_SIZE
 from robot_runtime.errors import ConfigError
 from tests.test_hil_report import make_run
 
@@ -49,7 +50,7 @@ def finished_grid(out: Path, cells: dict[tuple[str, str, int], float], minutes: 
         make_run(directory, scenario, method, seed, purity)
         (directory / "request.json").write_text(json.dumps({
             "scenario": scenario, "method": method, "seed": seed, "minutes": minutes,
-            "detector": detector, "input_size": 320}))
+            "detector": detector, "input_size": DEFAULT_INPUT_SIZE}))
 
 
 CELLS = {("smoke", "td-sp", 0): 0.2, ("smoke", "td-sp", 1): 0.4, ("smoke", "td-sp", 2): 0.9,
@@ -89,7 +90,8 @@ def test_grid_reuses_finished_runs(tmp_path: Path) -> None:
     assert {p: p.stat().st_mtime_ns for p in before} == before
     written = json.loads((tmp_path / "summary.json").read_text())
     assert written["results"]["smoke"]["paper"]["swarm"]["purity"]["mean"] == pytest.approx(0.2)
-    assert written["settings"] == {"minutes": 0.5, "detector": "int8", "input_size": 320}
+    assert written["settings"] == {"minutes": 0.5, "detector": "int8",
+                                   "input_size": DEFAULT_INPUT_SIZE}
     assert "smoke / paper / seed 2" in (tmp_path / "report.html").read_text()
 
 
