@@ -1,4 +1,5 @@
-"""``tdsp eval describer --set real|hil [--seed S]``: per-slot precision, coverage, confusions.
+"""``tdsp eval describer --set real|hil [--seed S]``: per-slot precision, coverage, confusions;
+``tdsp eval pose [--seed S]``: how often the robot's pose model finds the renderer's people.
 
 ``--set real`` scores the real-image set (:mod:`hil.evaluation.real_set`); ``--set hil`` scores
 crops rendered straight from a scenario's world
@@ -37,6 +38,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            help="test-data directory of `make install` (default .cache/testdata)")
     describer.add_argument("--per-crop", action="store_true", help="print every crop's sentence")
     describer.set_defaults(func=run_describer)
+
+    pose = stages.add_parser(
+        "pose", help="share of rendered people on whom the describer's pose model finds a pose")
+    pose.add_argument("--seed", type=int, default=HELD_OUT_SEED,
+                      help=f"HIL world seed (default {HELD_OUT_SEED}, held out)")
+    pose.add_argument("--scenario", default="fifty-people", help="HIL scenario")
+    pose.add_argument("--frames", type=int, default=24, help="HIL instants rendered")
+    pose.add_argument("--min-height", type=int, default=100, help="smallest crop [px]")
+    pose.add_argument("--min-visible", type=float, default=0.7,
+                      help="smallest visible fraction of the person [0, 1]")
+    pose.add_argument("--save-missed", type=Path, help="write the missed crops here as PNGs")
+    pose.add_argument("--per-miss", action="store_true", help="print every missed crop")
+    pose.set_defaults(func=run_pose)
 
     def show_help(_: argparse.Namespace) -> int:
         evaluate.print_help()
@@ -83,4 +97,33 @@ def run_describer(args: argparse.Namespace) -> int:
     for slot in COLOR_MATRIX_SLOTS:
         print()
         print(scores.confusion_matrix(slot))
+    return 0
+
+
+def run_pose(args: argparse.Namespace) -> int:
+    import math
+
+    from hil.evaluation.describer import simulated_views
+    from hil.evaluation.pose_found import measure, view_name
+    from robot_runtime.perception.pose import LiteRtPose
+
+    if args.frames < 1:
+        raise InputError(f"--frames must be >= 1, got {args.frames}")
+    if not 0.0 <= args.min_visible <= 1.0:
+        raise InputError(f"--min-visible must be in [0, 1], got {args.min_visible}")
+    describer_model = LiteRtPose()
+    views = simulated_views(args.scenario, frames=args.frames, seed=args.seed, stride=10,
+                            min_height_px=args.min_height, min_visible=args.min_visible)
+    result = measure(LiteRtPose(min_score=0.0), views, describer_model.min_score,
+                     args.save_missed)
+    print(f"hil set: {args.scenario} seed {args.seed}, {args.frames} instants, crops >= "
+          f"{args.min_height} px tall, >= {100 * args.min_visible:.0f} % visible")
+    print(result.table())
+    if args.per_miss:
+        for view, score in result.missed:
+            print(f"  miss step {view.step} robot {view.robot_id} person {view.person_id}: "
+                  f"{view.height_px} px, {view_name(view.view_rad)} "
+                  f"({math.degrees(view.view_rad):.0f} deg), visible "
+                  f"{view.visible_fraction:.2f}{', border' if view.at_border else ''}, "
+                  f"speed {view.speed:.2f} m/s, score {score:.2f}")
     return 0

@@ -119,6 +119,24 @@ def rendered_samples(directory: str | Path, min_height_px: int = 80, min_visible
                     return
 
 
+@dataclass(frozen=True, slots=True)
+class CropView:
+    """Where a rendered crop came from (evaluation side only: the robot never sees this).
+
+    ``view_rad`` is the camera's direction in the person's frame: 0 seen from the front, pi from
+    behind, +-pi/2 from the side.
+    """
+
+    person_id: int
+    robot_id: int
+    step: int
+    height_px: int
+    visible_fraction: float
+    at_border: bool  # the visible box touches the image edge
+    view_rad: float
+    speed: float  # [m/s]
+
+
 def simulated_samples(scenario: str = "fifty-people", frames: int = 60, seed: int = 0,
                       stride: int = 5, robot_turn_rad_s: float = 0.35, min_height_px: int = 80,
                       min_visible: float = 0.9, margin: float = 0.05,
@@ -136,6 +154,20 @@ def simulated_samples(scenario: str = "fifty-people", frames: int = 60, seed: in
         robot_turn_rad_s: turn rate commanded to every robot [rad/s].
         min_height_px, min_visible, margin, max_samples: as :func:`rendered_samples`.
     """
+    views = simulated_views(scenario, frames, seed, stride, robot_turn_rad_s, min_height_px,
+                            min_visible, margin, max_samples)
+    for crop, truth, _ in views:
+        yield crop, truth
+
+
+def simulated_views(scenario: str = "fifty-people", frames: int = 60, seed: int = 0,
+                    stride: int = 5, robot_turn_rad_s: float = 0.35, min_height_px: int = 80,
+                    min_visible: float = 0.9, margin: float = 0.05,
+                    max_samples: int | None = None
+                    ) -> Iterator[tuple[np.ndarray, PersonAttributes, CropView]]:
+    """As :func:`simulated_samples`, with each crop's :class:`CropView`."""
+    import math
+
     from hil.render.renderer import Renderer
     from hil.world.scenario import load_scenario
     from hil.world.simulation import World
@@ -150,6 +182,7 @@ def simulated_samples(scenario: str = "fifty-people", frames: int = 60, seed: in
         for _ in range(stride):
             world.step(commands)
         snapshot = world.snapshot()
+        states = {p.id: p for p in snapshot.people}
         for robot in snapshot.robots:
             frame = renderer.render(snapshot, robot.id)
             decoded = cv2.imdecode(np.frombuffer(frame.jpeg(), np.uint8), cv2.IMREAD_COLOR)
@@ -161,7 +194,14 @@ def simulated_samples(scenario: str = "fifty-people", frames: int = 60, seed: in
                 crop = crop_person(image, (x1, y1, x2, y2), margin)
                 if crop is None:
                     continue
-                yield crop, truth[person.id]
+                state = states[person.id]
+                toward = math.atan2(robot.y - state.y, robot.x - state.x) - state.heading
+                rows, cols = image.shape[:2]
+                view = CropView(
+                    person.id, robot.id, snapshot.step, y2 - y1, person.visible_fraction,
+                    x1 <= 0 or y1 <= 0 or x2 >= cols or y2 >= rows,
+                    math.atan2(math.sin(toward), math.cos(toward)), state.speed)
+                yield crop, truth[person.id], view
                 count += 1
                 if max_samples is not None and count >= max_samples:
                     return

@@ -1,0 +1,76 @@
+"""``tdsp eval pose``: the share of rendered people the describer's pose model finds."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hil.evaluation.describer import CropView, simulated_samples, simulated_views
+from hil.evaluation.pose_found import height_bin, measure, view_name
+from robot_runtime.cli import main
+from robot_runtime.perception.body_parts import KEYPOINT_COUNT, Pose
+
+
+@pytest.mark.parametrize(("degrees", "name"), [
+    (0, "front"), (-30, "3/4 front"), (90, "side"), (-100, "side"), (140, "3/4 back"),
+    (180, "back"), (-175, "back"),
+])
+def test_view_names(degrees: float, name: str) -> None:
+    assert view_name(math.radians(degrees)) == name
+
+
+@pytest.mark.parametrize(("height", "name"), [
+    (100, "100-140 px"), (139, "100-140 px"), (250, "200-300 px"), (480, ">= 300 px"),
+])
+def test_height_bins(height: int, name: str) -> None:
+    assert height_bin(height) == name
+
+
+class _ScoreByWidth:
+    """A pose model whose score is the crop's width / 100: wide crops are 'people'."""
+
+    def estimate(self, crop: np.ndarray) -> Pose:
+        return Pose(keypoints=np.zeros((KEYPOINT_COUNT, 2), np.float32),
+                    visibility=np.ones(KEYPOINT_COUNT, np.float32),
+                    presence=np.ones(KEYPOINT_COUNT, np.float32),
+                    mask=np.ones(crop.shape[:2], np.float32), score=crop.shape[1] / 100)
+
+
+def test_measure_counts_by_the_describer_floor_and_saves_misses(tmp_path: Path) -> None:
+    def view(person: int, rad: float) -> CropView:
+        return CropView(person, 0, 10, 120, 1.0, False, rad, 1.0)
+
+    views = [(np.zeros((120, 80, 3), np.uint8), None, view(1, 0.0)),
+             (np.zeros((120, 30, 3), np.uint8), None, view(2, math.pi))]
+    result = measure(_ScoreByWidth(), views, min_score=0.5, save_missed=tmp_path)
+    assert (result.found, result.total) == (1, 2)
+    assert [v.person_id for v, _ in result.missed] == [2]
+    assert [p.name for p in tmp_path.iterdir()] == ["miss_00010_0_2_0.30.png"]
+    table = result.table()
+    assert "pose found on 1 / 2 crops (50.0 %)" in table
+    assert "back 0/1, front 1/1" in table
+
+
+def test_views_are_the_describer_evaluations_crops() -> None:
+    args = {"scenario": "six-people", "frames": 3, "seed": 1001, "min_height_px": 60}
+    views = list(simulated_views(**args))
+    samples = list(simulated_samples(**args))
+    assert views and len(views) == len(samples)
+    for (crop, truth, view), (same_crop, same_truth) in zip(views, samples, strict=True):
+        assert np.array_equal(crop, same_crop) and truth == same_truth
+        assert view.height_px >= 60 and -math.pi <= view.view_rad <= math.pi
+
+
+def test_eval_pose_command(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["eval", "pose", "--scenario", "six-people", "--seed", "1001",
+                 "--frames", "2", "--min-height", "60", "--per-miss"]) == 0
+    out = capsys.readouterr().out
+    assert "six-people seed 1001" in out and "pose found on" in out
+
+
+def test_eval_pose_rejects_a_bad_visible_fraction(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["eval", "pose", "--min-visible", "1.5"]) == 1
+    assert "--min-visible must be in [0, 1], got 1.5" in capsys.readouterr().err
