@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -143,7 +144,11 @@ def test_ground_truth_boxes_match_rendered_pixels() -> None:
         x1, y1, x2, y2 = seen.box
         pad = int(0.22 * (y2 - y1)) + 2  # the shadow ellipse is 0.32 m wide each side of 1.75 m
         shadow_margin[max(0, y2 - pad):y2 + pad // 3, max(0, x1 - pad):x2 + pad] = True
-    assert not np.any(changed & ~painted & ~shadow_margin)
+    # The lens blur spreads every edge by its kernel's radius (3 sigma).
+    radius = math.ceil(3 * SPEC.lens_blur_px)
+    kernel = np.ones((2 * radius + 1, 2 * radius + 1), np.uint8)
+    near = cv2.dilate((painted | shadow_margin).astype(np.uint8), kernel).astype(bool)
+    assert not np.any(changed & ~near)
 
 
 def test_other_robots_occlude_like_obstacles() -> None:

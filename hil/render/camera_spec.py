@@ -20,6 +20,9 @@ class CameraSpec(Section):
     jpeg_quality: int = Field(85, ge=10, le=100, description="JPEG quality of served frames")
     noise_sigma: float = Field(3.0, ge=0, le=50, description="Sensor noise std-dev [8-bit levels]")
     motion_blur: bool = Field(True, description="Blur horizontally while the robot turns")
+    lens_blur_px: float = Field(
+        0.7, ge=0, le=5, description="Blur of the lens and the demosaicing: Gaussian sigma [px]"
+    )
     exposure_spread: float = Field(
         0.15, ge=0, le=1, description="Per-robot exposure variation (relative gain spread)"
     )

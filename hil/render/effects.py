@@ -1,4 +1,5 @@
-"""What a real robot camera does to a clean render: turning blur, vignetting, exposure, noise.
+"""What a real robot camera does to a clean render: lens and turning blur, vignetting, exposure,
+noise.
 
 Per robot, exposure gain and white balance are drawn once from the spreads in ``CameraSpec``
 (deterministic in ``(seed, robot id)``) and folded with the lens vignetting into one per-robot
@@ -61,6 +62,8 @@ class CameraEffects:
             turn_rate: the robot's yaw rate [rad/s]; it smears the image horizontally.
         """
         spec = self.spec
+        if spec.lens_blur_px > 0:  # no real lens and sensor give a pixel-sharp edge
+            cv2.GaussianBlur(image, (0, 0), spec.lens_blur_px, dst=image)
         if spec.motion_blur:
             length = int(round(abs(turn_rate) * EXPOSURE_S * self.focal_px))
             if length >= 2:

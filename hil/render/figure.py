@@ -5,8 +5,13 @@ z up [m]): hips, knees, ankles, shoulders, elbows, wrists, neck and head. Legs a
 ``gait_phase`` (amplitude grows with walking speed), and the pelvis bobs so the stance foot stays
 on the floor. The joints are projected orthographically onto the plane facing the camera, so one
 code path gives front, back, side and every view in between; parts are painted far-to-near along
-the view direction. A per-canvas shading template (cylindrical fall-off, light from above, fabric
-noise) gives the flat colours some relief. The canvas alpha channel is the person's silhouette.
+the view direction. Limbs are tapered (thigh to knee to calf to ankle, upper arm to wrist, a hand
+at the end) and every limb and the torso has a darker rim where its surface turns away from the
+light, so parts of one colour stay apart as on a real body; the shoulders slope from the neck to
+the deltoids. Heads (neck, skull, hair, ears, face) are :mod:`hil.render.head`, garment details
+:mod:`hil.render.garments`, carried things :mod:`hil.render.accessories`. A per-canvas shading
+template (cylindrical fall-off, light from above, fabric noise) adds relief. The canvas alpha
+channel is the person's silhouette.
 """
 
 from __future__ import annotations
@@ -17,8 +22,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from hil.render.accessories import AccessoryDetails
 from hil.render.garments import TOP_BOTTOM, GarmentDetails
 from hil.render.garments import bgr as _bgr
+from hil.render.head import HeadDetails
 from hil.world.state import Appearance
 
 SHIFT = 4  # cv2 fractional bits for sub-pixel drawing
@@ -27,8 +34,12 @@ CANVAS_WIDTH_M = 1.0  # canvas width in the person's image plane [m]
 MARGIN_M = 0.06  # canvas margin above the head and below the feet [m]
 LEG_SWING_RAD = 0.36  # peak thigh swing at full walking speed
 AA = cv2.LINE_AA
-#: Shin thickness by lower garment [m] (bare legs 0.095). Slimmer jeans cost detector recall.
-SHIN_M = {"trousers": 0.11, "jeans": 0.11}
+#: Leg widths [m] at the hip, knee, calf and ankle: bare, or by lower garment (slimmer jeans
+#: cost detector recall).
+LEG_M = {"bare": (0.15, 0.1, 0.105, 0.065), "trousers": (0.165, 0.125, 0.125, 0.11),
+         "jeans": (0.16, 0.12, 0.12, 0.11)}
+RIM = 0.75  # brightness of a limb's or the torso's edge: surfaces turn away from the light there
+INNER = 0.72  # share of a part's width lit like its middle
 
 
 @dataclass(frozen=True, slots=True)
@@ -160,7 +171,7 @@ class _Pose:
         return abs(self.right[0]) * lateral + abs(self.right[1]) * depth
 
 
-class _Brush(GarmentDetails):
+class _Brush(GarmentDetails, HeadDetails, AccessoryDetails):
     """Turns a pose and an appearance into cv2 drawing calls on the canvas."""
 
     def __init__(
@@ -203,6 +214,42 @@ class _Brush(GarmentDetails):
         cv2.line(self.canvas, pa, pb, dark, thick, AA, SHIFT)
         if thick >= 6:
             cv2.line(self.canvas, pa, pb, colour, max(1, int(thick * 0.72)), AA, SHIFT)
+
+    def _capsule(self, pa: np.ndarray, pb: np.ndarray, ra: float, rb: float,
+                 colour: tuple[float, ...]) -> None:
+        """Fill two discs of radii ``ra``/``rb`` [px] at ``pa``/``pb`` [px] and their hull."""
+        along = pb - pa
+        length = float(np.hypot(*along))
+        if length > 1e-6:
+            normal = np.array([-along[1], along[0]]) / length
+            quad = np.array([pa + normal * ra, pb + normal * rb, pb - normal * rb,
+                             pa - normal * ra]) * ONE
+            cv2.fillConvexPoly(self.canvas, quad.astype(np.int32), colour, AA, SHIFT)
+        for point, radius in ((pa, ra), (pb, rb)):
+            centre = (int(point[0] * ONE), int(point[1] * ONE))
+            cv2.circle(self.canvas, centre, max(ONE // 2, int(radius * ONE)), colour, -1, AA,
+                       SHIFT)
+
+    def _tapered(self, joints: list[tuple[float, float, float]], widths: list[float],
+                 colour: tuple[float, ...], rim: float = RIM) -> None:
+        """A round limb through ``joints`` [m], ``widths`` [m] wide at each: its edges at
+        ``rim`` of ``colour``, the middle :data:`INNER` of it at ``colour`` (all edges first, so
+        the joints do not show as seams)."""
+        points = [np.array([self.ox + self.pose.screen_x(j) * self.scale,
+                            self.oy - j[2] * self.scale]) for j in joints]
+        radii = [w * self.scale / 2 for w in widths]
+        dark = tuple(c * rim for c in colour[:3]) + (255.0,)
+        for k in range(len(points) - 1):
+            self._capsule(points[k], points[k + 1], radii[k], radii[k + 1], dark)
+            if min(radii) * (1 - INNER) >= 0.5:
+                self._capsule(points[k], points[k + 1], radii[k] * INNER, radii[k + 1] * INNER,
+                              colour)
+
+    def _body(self, levels: list[tuple[float, float, float]],
+              colour: tuple[float, ...]) -> None:
+        """A body outline (as :meth:`_slices`) with a darker rim where it turns away."""
+        self._slices(levels, colour=tuple(c * RIM for c in colour[:3]) + (255.0,))
+        self._slices([(z, lat * 0.84, dep * 0.84) for z, lat, dep in levels], colour=colour)
 
     def _slices(self, levels: list[tuple[float, float, float]], centre: float = 0.0,
                 colour: tuple[float, ...] | None = None) -> None:
@@ -254,31 +301,32 @@ class _Brush(GarmentDetails):
         h = self.pose.h
         covered = self.lower_type in ("trousers", "jeans")
         leg_colour = self.lower if covered else self.skin
-        self._limb(hip, knee, 0.145, leg_colour)
-        shin = SHIN_M.get(self.lower_type or "", 0.095)
-        self._limb(knee, ankle, shin, leg_colour)
+        top, at_knee, calf_w, at_ankle = LEG_M[self.lower_type if covered else "bare"]  # type: ignore[index]
+        calf = tuple(knee[i] + 0.3 * (ankle[i] - knee[i]) for i in range(3))
+        self._tapered([hip, knee, calf, ankle], [top, at_knee, calf_w, at_ankle],  # type: ignore[list-item]
+                      leg_colour)
         if self.lower_type == "jeans":
             self._denim_fade(hip, knee, ankle)
         if self.lower_type == "shorts":
             mid = tuple(hip[i] + 0.55 * (knee[i] - hip[i]) for i in range(3))
-            self._limb(hip, mid, 0.16, self.lower)  # type: ignore[arg-type]
+            self._tapered([hip, mid], [0.17, 0.15], self.lower)  # type: ignore[list-item]
         sole = ankle[2] - 0.045 * h
         heel = (ankle[0], ankle[1] - 0.05, sole + 0.035)
         toe = (ankle[0], ankle[1] + 0.17, sole + 0.03)
-        self._limb(heel, toe, 0.075, self.shoes)
+        self._tapered([heel, toe], [0.08, 0.07], self.shoes, rim=0.7)
         sole_x = self.pose.screen_x((ankle[0], ankle[1] + 0.05, 0.0))
         self._ellipse(sole_x, sole + 0.025, self.pose.half_width(0.045, 0.11), 0.025, self.shoes)
 
     def _arm(self, shoulder: tuple[float, float, float], elbow: tuple[float, float, float],
              wrist: tuple[float, float, float], hand: tuple[float, float, float]) -> None:
-        sleeve = self.upper if not self.dress else self.skin
-        self._limb(shoulder, elbow, 0.1, sleeve)
-        covered = self.long_sleeves and not self.dress
-        self._limb(elbow, wrist, 0.085, self.upper if covered else self.skin)
-        if not self.long_sleeves:
+        if self.long_sleeves and not self.dress:
+            self._tapered([shoulder, elbow, wrist], [0.11, 0.09, 0.075], self.upper)
+            self._tapered([wrist, hand], [0.06, 0.05], self.skin, rim=0.85)
+            return
+        self._tapered([shoulder, elbow, wrist, hand], [0.1, 0.08, 0.055, 0.06], self.skin)
+        if not self.dress:  # a short sleeve over the upper arm
             mid = tuple(shoulder[i] + 0.55 * (elbow[i] - shoulder[i]) for i in range(3))
-            self._limb(shoulder, mid, 0.11, self.upper)  # type: ignore[arg-type]
-        self._limb(wrist, hand, 0.075, self.skin)
+            self._tapered([shoulder, mid], [0.12, 0.11], self.upper)  # type: ignore[list-item]
 
     def _torso(self) -> None:
         pose, h, lift = self.pose, self.pose.h, self.pose.lift
@@ -287,21 +335,23 @@ class _Brush(GarmentDetails):
         bottom = TOP_BOTTOM.get(self.upper_type or "", 0.5) * h
         # Pelvis in the lower garment (dress: in the dress colour) joins legs to torso.
         pelvis = self.upper if self.dress else self.lower
-        self._slices([(0.56 * h + lift, hw + 0.06, 0.1), (0.45 * h + lift, hw + 0.055, 0.085),
-                      (0.42 * h + lift, hw * 0.4, 0.06)], colour=pelvis)
+        self._body([(0.56 * h + lift, hw + 0.06, 0.1), (0.45 * h + lift, hw + 0.055, 0.085),
+                    (0.42 * h + lift, hw * 0.4, 0.06)], pelvis)
+        # Neck base, the shoulders sloping down to the deltoids, chest, waist, hips.
         levels = [
-            (0.83 * h + lift, sw * 0.55, 0.07), (0.815 * h + lift, sw + 0.015, 0.1),
+            (0.845 * h + lift, 0.06, 0.06), (0.83 * h + lift, sw * 0.62, 0.08),
+            (0.805 * h + lift, sw + 0.01, 0.1), (0.77 * h + lift, sw + 0.015, 0.115),
             (0.72 * h + lift, sw * 0.95, 0.12),
             (0.62 * h + lift, sw * (0.72 if woman else 0.8), 0.1),
             (bottom + lift, hw + 0.065, 0.11),
         ]
-        self._slices(levels, colour=self.upper)
+        self._body(levels, self.upper)
         if self.stripe is not None:
             self._stripes(levels)
         if self.dress or self.lower_type == "skirt":
             colour = self.upper if self.dress else self.lower
-            self._slices([(0.53 * h + lift, hw + 0.06, 0.11), (0.3 * h + lift, hw + 0.13, 0.16)],
-                         colour=colour)
+            self._body([(0.53 * h + lift, hw + 0.06, 0.11), (0.3 * h + lift, hw + 0.13, 0.16)],
+                       colour)
         details = {"shirt": self._shirt, "sweater": self._sweater, "hoodie": self._hoodie_front,
                    "jacket": self._jacket}.get(self.upper_type or "")
         if details is not None:  # after a skirt: a shirt's belt sits on the skirt's waistband
@@ -319,67 +369,3 @@ class _Brush(GarmentDetails):
             dep = float(np.interp(z, heights, depths))
             self._slices([(z, lat, dep), (z - 0.018 * h, lat, dep)], colour=self.stripe)
             z -= 0.045 * h
-
-    def _head(self) -> None:
-        pose, h, lift = self.pose, self.pose.h, self.pose.lift
-        self._limb((0, 0, 0.82 * h + lift), (0, 0, 0.88 * h + lift), 0.095, self.skin)
-        zc = 0.925 * h + lift
-        half_w = pose.half_width(0.078, 0.095)
-        half_h = 0.068 * h
-        facing = pose.cam[1]  # 1 front, -1 back
-        forward_x = pose.right[1]  # screen x of the person's forward axis
-        if facing < -0.3:
-            self._ellipse(0.0, zc, half_w + 0.006, half_h + 0.004, self.hair)
-            return
-        self._ellipse(0.0, zc + 0.004, half_w + 0.006, half_h + 0.004, self.hair)
-        face_x = 0.028 * forward_x
-        face_w = half_w * (0.62 + 0.25 * max(0.0, facing))
-        self._ellipse(face_x, zc - 0.018, face_w, half_h * 0.8, self.skin)
-        if facing > 0.5 and self.scale > 90:
-            eye = _bgr((45, 35, 30), 1.0)
-            brow = tuple(c * 0.8 for c in self.hair[:3]) + (255.0,)
-            for dx in (-0.028, 0.028):
-                self._ellipse(face_x + dx, zc - 0.005, 0.009, 0.006, eye)
-                self._ellipse(face_x + dx, zc + 0.012, 0.014, 0.004, brow)
-            nose = tuple(c * 0.85 for c in self.skin[:3]) + (255.0,)
-            self._ellipse(face_x, zc - 0.028, 0.008, 0.012, nose)
-            self._ellipse(face_x, zc - 0.05, 0.02, 0.006, _bgr((150, 80, 80), self.light))
-
-    def _long_hair(self) -> None:
-        h, lift = self.pose.h, self.pose.lift
-        half = self.pose.half_width(0.09, 0.08)
-        self._slices([(0.95 * h + lift, half * 0.95, 0.0), (0.8 * h + lift, half * 1.05, 0.0),
-                      (0.74 * h + lift, half * 0.85, 0.0)], colour=self.hair)
-
-    def _backpack(self) -> None:
-        pose, h, lift = self.pose, self.pose.h, self.pose.lift
-        centre = pose.screen_x((0.0, -0.19, 0.0))
-        self._slices([(0.79 * h + lift, 0.11, 0.08), (0.77 * h + lift, 0.13, 0.09),
-                      (0.57 * h + lift, 0.135, 0.1)], centre=centre, colour=self.extra)
-        if pose.cam[1] < -0.3:  # seen from behind: straps over the shoulders, a front pocket
-            for side in (-1, 1):
-                top = (side * pose.shoulder_half * 0.55, -0.05, 0.815 * h + lift)
-                end = (side * pose.shoulder_half * 0.6, -0.15, 0.76 * h + lift)
-                self._limb(top, end, 0.04, self.extra)
-            pocket = tuple(c * 0.75 for c in self.extra[:3]) + (255.0,)
-            self._slices([(0.66 * h + lift, 0.09, 0.07), (0.59 * h + lift, 0.095, 0.07)],
-                         centre=centre, colour=pocket)
-        if pose.cam[1] > 0.2:
-            for side in (-1, 1):
-                top = (side * pose.shoulder_half * 0.6, 0.1, 0.81 * h + lift)
-                end = (side * pose.shoulder_half * 0.7, 0.12, 0.64 * h + lift)
-                self._limb(top, end, 0.035, self.extra)
-
-    def _handbag(self) -> None:
-        pose, h, lift = self.pose, self.pose.h, self.pose.lift
-        x = -(pose.shoulder_half + 0.06)
-        self._limb((x * 0.7, 0.0, 0.81 * h + lift), (x, 0.02, 0.5 * h + lift), 0.02, self.extra)
-        centre = pose.screen_x((x, 0.02, 0.0))
-        self._slices([(0.5 * h + lift, 0.05, 0.13), (0.38 * h + lift, 0.06, 0.15)],
-                     centre=centre, colour=self.extra)
-
-    def _hat(self) -> None:
-        h, lift = self.pose.h, self.pose.lift
-        half_w = self.pose.half_width(0.085, 0.1)
-        self._ellipse(0.0, 0.975 * h + lift, half_w, 0.04 * h, self.extra)
-        self._ellipse(0.0, 0.955 * h + lift, half_w * 1.35, 0.01 * h, self.extra)

@@ -34,7 +34,7 @@ AA = cv2.LINE_AA
 #: Belt leathers (sRGB): each shirt gets the one standing out most from both garments.
 BELTS = ((40, 28, 20), (150, 100, 55), (20, 20, 22))
 #: Faded denim: brightness gain, share of grey mixed in, streak width [m].
-FADE_GAIN, FADE_GREY, FADE_WIDTH_M = 1.5, 0.45, 0.045
+FADE_GAIN, FADE_GREY, FADE_WIDTH_M = 1.5, 0.45, 0.07
 #: Where each top ends [share of the height]: shirts are tucked in, jackets reach over the hips.
 TOP_BOTTOM = {"shirt": 0.515, "sweater": 0.5, "t-shirt": 0.5, "hoodie": 0.5, "jacket": 0.445}
 
@@ -120,7 +120,8 @@ class GarmentDetails:
         pose, h, lift = self.pose, self.pose.h, self.pose.lift
         if pose.cam[1] <= 0.3:
             return
-        self._slices([(0.855 * h + lift, 0.1, 0.0), (0.815 * h + lift, 0.14, 0.0)],
+        self._slices([(0.89 * h + lift, 0.095, 0.0), (0.865 * h + lift, 0.14, 0.0),
+                      (0.83 * h + lift, 0.155, 0.0)],
                      colour=self._shade(0.92))
         pocket = self._shade(0.8)
         self._slices([(bottom + 0.1 * h, 0.075, 0.0), (bottom + 0.02 * h, 0.1, 0.0)],
@@ -145,8 +146,13 @@ class GarmentDetails:
                        0.68 * h + lift), 0.018, lapel)
 
     def _hood(self) -> None:
-        """A hood lying down behind the neck and over the upper back."""
+        """A hood lying down round the back of the neck and over the upper back (below the
+        head: a real hood lies on the shoulders, it does not hide the skull)."""
         pose, h, lift = self.pose, self.pose.h, self.pose.lift
         centre = pose.screen_x((0.0, -0.07, 0.0))
-        self._slices([(0.915 * h + lift, 0.085, 0.075), (0.875 * h + lift, 0.145, 0.11),
-                      (0.8 * h + lift, 0.16, 0.12)], centre=centre, colour=self._shade(0.92))
+        self._slices([(0.885 * h + lift, 0.075, 0.065), (0.86 * h + lift, 0.14, 0.105),
+                      (0.8 * h + lift, 0.15, 0.11), (0.76 * h + lift, 0.07, 0.06)],
+                     centre=centre, colour=self._shade(0.8))
+        self._slices([(0.875 * h + lift, 0.055, 0.045), (0.855 * h + lift, 0.11, 0.08),
+                      (0.805 * h + lift, 0.115, 0.085), (0.775 * h + lift, 0.045, 0.04)],
+                     centre=centre, colour=self._shade(0.92))
