@@ -275,7 +275,9 @@ class _Brush(GarmentDetails, HeadDetails, AccessoryDetails):
         pose = self.pose
         parts: list[tuple[float, int, object]] = []
         for order, (_, hip, knee, ankle) in enumerate(pose.legs):
-            parts.append((pose.depth(knee) - 0.05, order,
+            # Legs go under the pelvis and the torso, which hide the tops of the thighs (a
+            # thigh's round end would stand out over the waist), the nearer leg over the other.
+            parts.append((-1.0 + 0.01 * pose.depth(knee), order,
                           lambda h=hip, k=knee, a=ankle: self._leg(h, k, a)))
         for order, (_, shoulder, elbow, wrist, hand) in enumerate(pose.arms):
             joints = (shoulder, elbow, wrist, hand)
