@@ -74,3 +74,9 @@ def test_eval_pose_command(capsys: pytest.CaptureFixture[str]) -> None:
 def test_eval_pose_rejects_a_bad_visible_fraction(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["eval", "pose", "--min-visible", "1.5"]) == 1
     assert "--min-visible must be in [0, 1], got 1.5" in capsys.readouterr().err
+
+
+def test_eval_describer_hil_with_the_pose_path(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["eval", "describer", "--set", "hil", "--pose", "blazepose", "--scenario",
+                 "six-people", "--seed", "1001", "--frames", "2", "--min-height", "60"]) == 0
+    assert "hil set: six-people seed 1001" in capsys.readouterr().out

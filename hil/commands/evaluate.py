@@ -34,6 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     describer.add_argument("--frames", type=int, default=24, help="HIL instants rendered")
     describer.add_argument("--min-height", type=int, default=80, help="smallest HIL crop [px]")
     describer.add_argument("--describer", default="attributes", help="attributes or openai")
+    describer.add_argument("--pose", choices=("blazepose", "none"),
+                           help="[describer] pose (default: the configuration's default)")
     describer.add_argument("--testdata", default=os.environ.get("TDSP_TESTDATA"),
                            help="test-data directory of `make install` (default .cache/testdata)")
     describer.add_argument("--per-crop", action="store_true", help="print every crop's sentence")
@@ -69,7 +71,8 @@ def run_describer(args: argparse.Namespace) -> int:
     if args.frames < 1:
         raise InputError(f"--frames must be >= 1, got {args.frames}")
     try:
-        config = DescriberConfig.model_validate({"name": args.describer})
+        section = {"name": args.describer} | ({"pose": args.pose} if args.pose else {})
+        config = DescriberConfig.model_validate(section)
     except ValueError:
         raise InputError(f"--describer: expected attributes or openai, got {args.describer!r}"
                          ) from None
