@@ -25,7 +25,7 @@ import numpy as np
 from hil.render.accessories import AccessoryDetails
 from hil.render.garments import TOP_BOTTOM, GarmentDetails
 from hil.render.garments import bgr as _bgr
-from hil.render.head import HeadDetails
+from hil.render.head import SMALL_SCALE, HeadDetails
 from hil.world.state import Appearance
 
 SHIFT = 4  # cv2 fractional bits for sub-pixel drawing
@@ -215,39 +215,60 @@ class _Brush(GarmentDetails, HeadDetails, AccessoryDetails):
         if thick >= 6:
             cv2.line(self.canvas, pa, pb, colour, max(1, int(thick * 0.72)), AA, SHIFT)
 
-    def _capsule(self, pa: np.ndarray, pb: np.ndarray, ra: float, rb: float,
-                 colour: tuple[float, ...]) -> None:
-        """Fill two discs of radii ``ra``/``rb`` [px] at ``pa``/``pb`` [px] and their hull."""
-        along = pb - pa
-        length = float(np.hypot(*along))
+    def _capsule(self, a: tuple[float, float], b: tuple[float, float], ra: float, rb: float,
+                 colour: tuple[float, ...], end_disc: bool) -> None:
+        """Fill the hull of discs of radii ``ra``/``rb`` at ``a``/``b`` [px]: the disc at ``a``,
+        the one at ``b`` only if ``end_disc`` (a following segment draws it otherwise)."""
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        length = math.hypot(dx, dy)
         if length > 1e-6:
-            normal = np.array([-along[1], along[0]]) / length
-            quad = np.array([pa + normal * ra, pb + normal * rb, pb - normal * rb,
-                             pa - normal * ra]) * ONE
-            cv2.fillConvexPoly(self.canvas, quad.astype(np.int32), colour, AA, SHIFT)
-        for point, radius in ((pa, ra), (pb, rb)):
-            centre = (int(point[0] * ONE), int(point[1] * ONE))
-            cv2.circle(self.canvas, centre, max(ONE // 2, int(radius * ONE)), colour, -1, AA,
-                       SHIFT)
+            nx, ny = -dy / length * ONE, dx / length * ONE
+            ax, ay, bx, by = a[0] * ONE, a[1] * ONE, b[0] * ONE, b[1] * ONE
+            quad = np.array(((ax + nx * ra, ay + ny * ra), (bx + nx * rb, by + ny * rb),
+                             (bx - nx * rb, by - ny * rb), (ax - nx * ra, ay - ny * ra)),
+                            np.int32)
+            cv2.fillConvexPoly(self.canvas, quad, colour, AA, SHIFT)
+        radius = int(ra * ONE)
+        cv2.circle(self.canvas, (int(a[0] * ONE), int(a[1] * ONE)),
+                   radius if radius > ONE // 2 else ONE // 2, colour, -1, AA, SHIFT)
+        if end_disc:
+            radius = int(rb * ONE)
+            cv2.circle(self.canvas, (int(b[0] * ONE), int(b[1] * ONE)),
+                       radius if radius > ONE // 2 else ONE // 2, colour, -1, AA, SHIFT)
 
     def _tapered(self, joints: list[tuple[float, float, float]], widths: list[float],
                  colour: tuple[float, ...], rim: float = RIM) -> None:
         """A round limb through ``joints`` [m], ``widths`` [m] wide at each: its edges at
-        ``rim`` of ``colour``, the middle :data:`INNER` of it at ``colour`` (all edges first, so
-        the joints do not show as seams)."""
-        points = [np.array([self.ox + self.pose.screen_x(j) * self.scale,
-                            self.oy - j[2] * self.scale]) for j in joints]
+        ``rim`` of ``colour``, the middle :data:`INNER` of it at ``colour``, segment by segment
+        (a joint shows as the faint seam a knee or an elbow makes)."""
+        right0, right1 = self.pose.right
+        points = [(self.ox + (x * right0 + y * right1) * self.scale, self.oy - z * self.scale)
+                  for x, y, z in joints]
+        if min(widths) * self.scale / 2 * (1 - INNER) < 0.5:
+            # Too thin for a visible rim: round-capped lines, each as wide as its segment's
+            # middle, in the limb's mean brightness.
+            shade = (1 + rim) / 2
+            flat = (colour[0] * shade, colour[1] * shade, colour[2] * shade, 255.0)
+            for k in range(len(points) - 1):
+                thick = max(1, int(round((widths[k] + widths[k + 1]) / 2 * self.scale)))
+                a = (int(points[k][0] * ONE), int(points[k][1] * ONE))
+                b = (int(points[k + 1][0] * ONE), int(points[k + 1][1] * ONE))
+                cv2.line(self.canvas, a, b, flat, thick, AA, SHIFT)
+            return
         radii = [w * self.scale / 2 for w in widths]
-        dark = tuple(c * rim for c in colour[:3]) + (255.0,)
-        for k in range(len(points) - 1):
-            self._capsule(points[k], points[k + 1], radii[k], radii[k + 1], dark)
-            if min(radii) * (1 - INNER) >= 0.5:
-                self._capsule(points[k], points[k + 1], radii[k] * INNER, radii[k + 1] * INNER,
-                              colour)
+        dark = (colour[0] * rim, colour[1] * rim, colour[2] * rim, 255.0)
+        last = len(points) - 2
+        for k in range(last + 1):
+            a, b, ra, rb = points[k], points[k + 1], radii[k], radii[k + 1]
+            self._capsule(a, b, ra, rb, dark, k == last)
+            self._capsule(a, b, ra * INNER, rb * INNER, colour, k == last)
 
     def _body(self, levels: list[tuple[float, float, float]],
               colour: tuple[float, ...]) -> None:
         """A body outline (as :meth:`_slices`) with a darker rim where it turns away."""
+        if self.scale < SMALL_SCALE:  # the rim would be under a pixel
+            self._slices(levels, colour=colour)
+            return
         self._slices(levels, colour=tuple(c * RIM for c in colour[:3]) + (255.0,))
         self._slices([(z, lat * 0.84, dep * 0.84) for z, lat, dep in levels], colour=colour)
 

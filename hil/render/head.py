@@ -19,6 +19,9 @@ import numpy as np
 from hil.render.garments import bgr as _bgr
 from hil.world.state import Appearance
 
+#: Scale below which a figure (under ~70 px tall) gets no rims, ears or facial features, and
+#: plain round-capped limbs: they would be under a pixel [px/m].
+SMALL_SCALE = 40.0
 #: Skull half-extents [m]: across, front to back; and half-height as a share of the stature.
 SKULL_LATERAL_M, SKULL_DEPTH_M, SKULL_HALF_HEIGHT = 0.075, 0.095, 0.066
 
@@ -69,17 +72,19 @@ class HeadDetails:
             self._ellipse(0.0, zc + 0.01, half_w * 0.8, half_h * 0.8, self.hair)
             if facing > -0.85:  # three-quarter back: the cheek and jaw on the face's side
                 self._ellipse(forward_x * half_w * 0.72, zc - 0.03, 0.028, 0.038, shadow)
-            if not self.long_hair:
+            if not self.long_hair and self.scale >= SMALL_SCALE:
                 self._ears(zc, half_w, facing, forward_x)
             return
         self._ellipse(0.0, zc + 0.006, half_w + 0.006, half_h + 0.002, dark_hair)
         self._ellipse(0.0, zc + 0.012, half_w * 0.85, half_h * 0.85, self.hair)
-        if not self.long_hair:
+        if not self.long_hair and self.scale >= SMALL_SCALE:
             self._ears(zc, half_w, facing, forward_x)
         face_x = 0.03 * forward_x
         face_w = half_w * (0.62 + 0.25 * max(0.0, facing))
         self._ellipse(face_x, zc - 0.016, face_w, half_h * 0.78, _mix(self.skin, shadow, 0.5))
         self._ellipse(face_x, zc - 0.012, face_w * 0.85, half_h * 0.7, self.skin)
+        if self.scale < SMALL_SCALE:
+            return
         if facing > 0.25:
             self._face(face_x, zc, facing)
         elif abs(forward_x) > 0.7:  # profile: the nose and the eye socket's shadow
