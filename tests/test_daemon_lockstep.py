@@ -37,12 +37,21 @@ VOLATILE = {"wall_seconds", "realtime_factor", "peak_rss_total_bytes", "peak_rss
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(600)]
 
 
-def hil_run(scenario: Path, out: Path) -> Path:
-    done = subprocess.run(
-        [sys.executable, "-m", "robot_runtime.cli", "hil", "run", str(scenario), "--robots", "1",
-         "--seed", "0", "--minutes", str(MINUTES), "--detector", "fp32", "--out", str(out),
-         "--no-progress"], capture_output=True, text=True, timeout=400, check=False)
-    assert done.returncode == 0, done.stderr[-3000:]
+def start_hil_run(scenario: Path, out: Path, log: Path) -> subprocess.Popen[bytes]:
+    with log.open("wb") as stderr:
+        return subprocess.Popen(
+            [sys.executable, "-m", "robot_runtime.cli", "hil", "run", str(scenario), "--robots",
+             "1", "--seed", "0", "--minutes", str(MINUTES), "--detector", "fp32", "--out",
+             str(out), "--no-progress"], stdout=subprocess.DEVNULL, stderr=stderr)
+
+
+def finish(run: subprocess.Popen[bytes], out: Path, log: Path) -> Path:
+    try:
+        code = run.wait(timeout=400)
+    except subprocess.TimeoutExpired:
+        run.kill()
+        raise
+    assert code == 0, log.read_text(errors="replace")[-3000:]
     return out
 
 
@@ -54,13 +63,30 @@ def scenario(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def first(scenario: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return hil_run(scenario, tmp_path_factory.mktemp("first"))
+def runs(scenario: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """The same seed twice, both at once: a lock-step run with one robot keeps about one core
+    busy (the world waits for the daemon's reply to every frame), so two fit on two cores."""
+    logs = tmp_path_factory.mktemp("logs")
+    outs = [tmp_path_factory.mktemp(name) for name in ("first", "second")]
+    started = [start_hil_run(scenario, out, logs / f"{out.name}.log") for out in outs]
+    try:
+        first, second = (finish(run, out, logs / f"{out.name}.log")
+                         for run, out in zip(started, outs, strict=True))
+    finally:
+        for run in started:
+            if run.poll() is None:
+                run.kill()
+    return first, second
 
 
 @pytest.fixture(scope="module")
-def second(scenario: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return hil_run(scenario, tmp_path_factory.mktemp("second"))
+def first(runs: tuple[Path, Path]) -> Path:
+    return runs[0]
+
+
+@pytest.fixture(scope="module")
+def second(runs: tuple[Path, Path]) -> Path:
+    return runs[1]
 
 
 def poses(run: Path) -> list[list[float]]:

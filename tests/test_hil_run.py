@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -62,7 +63,26 @@ def scenario_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def grid(scenario_file: Path, tmp_path_factory: pytest.TempPathFactory) -> GridResult:
+def rerun_started(scenario_file: Path, tmp_path_factory: pytest.TempPathFactory
+                  ) -> Iterator[tuple[subprocess.Popen[bytes], Path, Path]]:
+    """The same seed again, through the ``tdsp hil run`` command, started before the grid's run
+    so that the two run at once (lock-step runs leave much of two cores idle)."""
+    out = tmp_path_factory.mktemp("rerun")
+    log = tmp_path_factory.mktemp("rerun-log") / "stderr.log"
+    with log.open("wb") as stderr:
+        run = subprocess.Popen(
+            [sys.executable, "-m", "robot_runtime.cli", "hil", "run", str(scenario_file),
+             "--seed", "0", "--minutes", str(MINUTES), "--out", str(out), "--no-progress"],
+            stdout=subprocess.DEVNULL, stderr=stderr)
+    yield run, out, log
+    if run.poll() is None:
+        run.kill()
+        run.wait()
+
+
+@pytest.fixture(scope="module")
+def grid(scenario_file: Path, rerun_started: tuple[subprocess.Popen[bytes], Path, Path],
+         tmp_path_factory: pytest.TempPathFactory) -> GridResult:
     out = tmp_path_factory.mktemp("grid")
     return run_grid(ExperimentGrid(scenarios=(str(scenario_file),), methods=("td-sp",),
                                    seeds=(0,), out=out, minutes=MINUTES,
@@ -76,14 +96,9 @@ def metrics(grid: GridResult) -> dict[str, Any]:
 
 
 @pytest.fixture(scope="module")
-def rerun(scenario_file: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The same seed again, through the ``tdsp hil run`` command."""
-    out = tmp_path_factory.mktemp("rerun")
-    done = subprocess.run(
-        [sys.executable, "-m", "robot_runtime.cli", "hil", "run", str(scenario_file),
-         "--seed", "0", "--minutes", str(MINUTES), "--out", str(out),
-         "--no-progress"], capture_output=True, text=True, timeout=280, check=False)
-    assert done.returncode == 0, done.stderr[-2000:]
+def rerun(rerun_started: tuple[subprocess.Popen[bytes], Path, Path]) -> Path:
+    run, out, log = rerun_started
+    assert run.wait(timeout=280) == 0, log.read_text(errors="replace")[-2000:]
     return out
 
 
@@ -174,8 +189,8 @@ def _differences(a: Any, b: Any, path: str = "") -> list[str]:
 
 @pytest.mark.timeout(400)
 def test_same_seed_same_metrics(grid: GridResult, metrics: dict[str, Any], rerun: Path) -> None:
-    """The two runs import the working tree ~20 s apart: edits to the describer or renderer in
-    between (a shared checkout) make them differ (seen: upper garment types and so the wording
+    """The two runs run at once but their processes import the working tree at different
+    moments: edits to the describer or renderer meanwhile (a shared checkout) make them differ (seen: upper garment types and so the wording
     of a few descriptions, then CMC/mAP and bytes). The message names the observations."""
     again = json.loads((rerun / "metrics.json").read_text())
     first = grid.run_dirs[0]

@@ -9,7 +9,13 @@ import pytest
 
 from hil.render.camera_spec import CameraSpec
 from hil.render.groundtruth import GroundTruthPerson
-from hil.render.quality import DetectionQuality, evaluate, project_detector
+from hil.render.quality import (
+    DetectionQuality,
+    evaluate,
+    evaluate_sweep,
+    project_detector,
+    project_onnx_detector,
+)
 from hil.render.renderer import Renderer
 from hil.render.samples import hall_venue, random_appearance
 from hil.world.state import PersonState, RobotState, WorldSnapshot
@@ -50,6 +56,20 @@ def test_detector_finds_rendered_people() -> None:
     assert quality.eligible >= 12
     assert quality.recall >= 0.7, quality.summary()
     assert quality.precision >= 0.8, quality.summary()
+
+
+def test_sweep_cells_equal_the_detector_configured_so() -> None:
+    renderer = Renderer(CameraSpec(), hall_venue(), (), 11)
+    frames = [renderer.render(scene(seed), 0) for seed in range(3)]
+    detector = project_onnx_detector()
+    cells = evaluate_sweep(frames, detector, [0.1, detector.score_threshold, 0.6],
+                           [detector.nms_iou])
+    alone = evaluate(frames, detector.detect)
+    same = cells[(detector.score_threshold, detector.nms_iou)]
+    assert (same.found, same.detections, same.true_detections) == (
+        alone.found, alone.detections, alone.true_detections)
+    counts = [cells[(t, detector.nms_iou)].detections for t in (0.1, detector.score_threshold, 0.6)]
+    assert counts == sorted(counts, reverse=True) and counts[0] > counts[2]
 
 
 def test_amodal_detection_counts_only_in_recall_any_box() -> None:

@@ -1,4 +1,8 @@
-"""Soak: 1,000,000 observations through a small store; its size and the process RSS stay flat."""
+"""Soak: 300,000 observations through a small store; its size and the process RSS stay flat.
+
+The store holds at most 6,400 observations and 8 MiB, so the stream passes its caps some 45 times
+over. ``TDSP_SOAK_OBSERVATIONS=1000000`` runs the longer soak of earlier versions.
+"""
 
 from __future__ import annotations
 
@@ -14,9 +18,10 @@ from storage.writer_setup import wal_limit_bytes
 from tdsp_core.attributes import PersonAttributes
 from tdsp_core.types import MergeRecord, Observation
 
-TOTAL = int(os.environ.get("TDSP_SOAK_OBSERVATIONS", "1000000"))
+TOTAL = int(os.environ.get("TDSP_SOAK_OBSERVATIONS", "300000"))
 BATCH = 1_000
-SAMPLE_EVERY = 50_000
+SAMPLE_EVERY = 25_000
+WARM_FROM = max(100_000, TOTAL // 5)  # past the first enforcement passes, which rewrite the file
 CONFIG = StoreLimits(
     max_observations_per_cluster=16,
     max_clusters=400,
@@ -106,7 +111,8 @@ def test_million_observations_keep_size_and_memory_flat(tmp_path: Path) -> None:
     assert fullest <= CONFIG.max_observations_per_cluster
     assert stats["observations"] <= CONFIG.max_clusters * (CONFIG.max_observations_per_cluster)
     assert stats["merges"] <= CONFIG.max_merges and stats["members"] > 0
-    warm = [s for s in samples if s[0] >= TOTAL // 5]
+    warm = [s for s in samples if s[0] >= WARM_FROM]
+    assert len(warm) >= 4, "the soak is too short to judge flatness"
     db_sizes = [s[1] for s in warm]
     wal_sizes = [s[2] for s in warm]
     rss = [s[3] for s in warm]

@@ -47,7 +47,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                          help="int8, fp32 or an ONNX path (default: the daemon's detector)")
     quality.add_argument("--input-size", type=int, default=None, choices=(320, 480, 640),
                          help="detector input [px] (default: the daemon's)")
+    quality.add_argument("--score-threshold", type=_floats, default=None, metavar="T[,T...]",
+                         help="detector score threshold(s) (default: the daemon's); several: "
+                         "one row per value, from one model run per frame")
+    quality.add_argument("--nms-iou", type=_floats, default=None, metavar="U[,U...]",
+                         help="NMS IoU threshold(s) (default: the daemon's); several: one row each")
     quality.set_defaults(func=run_quality)
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        values = [float(part) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected numbers separated by commas, got {text!r}") from None
+    if not all(0.0 <= v <= 1.0 for v in values):
+        raise argparse.ArgumentTypeError(f"values must lie in [0, 1], got {text!r}")
+    return values
 
 
 def _check_count(name: str, value: int) -> None:
@@ -149,7 +165,7 @@ def contact_sheet(crops: dict[int, tuple[float, np.ndarray]], strip: list[np.nda
 
 
 def run_quality(args: argparse.Namespace) -> int:
-    from hil.render.quality import evaluate, project_detector
+    from hil.render.quality import evaluate_sweep, project_onnx_detector
     from hil.render.tour import render_tour
     from hil.world.scenario import load_scenario
 
@@ -160,6 +176,12 @@ def run_quality(args: argparse.Namespace) -> int:
     frames = (frame for index, frame in
               enumerate(render_tour(scenario, args.seed, robots, args.frames))
               if index % args.stride == 0)
-    quality = evaluate(frames, project_detector(args.model, args.input_size))
-    print(f"{scenario.name}: {quality.summary()}")
+    detector = project_onnx_detector(args.model, args.input_size)
+    thresholds = args.score_threshold or [detector.score_threshold]
+    nms_ious = args.nms_iou or [detector.nms_iou]
+    cells = evaluate_sweep(frames, detector, thresholds, nms_ious)
+    for (threshold, nms_iou), quality in cells.items():
+        setting = (f" (score >= {threshold:g}, NMS IoU {nms_iou:g})"
+                   if len(cells) > 1 or args.score_threshold or args.nms_iou else "")
+        print(f"{scenario.name}{setting}: {quality.summary()}")
     return 0

@@ -18,14 +18,19 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
 from hil.render.groundtruth import GroundTruthPerson
 from hil.render.renderer import RenderedFrame
+from robot_runtime.perception import yolo
 from tdsp_core.geometry import iou_matrix
 from tdsp_core.types import Detection
+
+if TYPE_CHECKING:
+    from robot_runtime.perception.detector import OnnxDetector
 
 
 @dataclass(slots=True)
@@ -147,16 +152,42 @@ def evaluate(frames: Iterable[RenderedFrame], detect: Callable[[np.ndarray], Seq
     """Run ``detect`` on each frame (as served: JPEG-decoded by default) and score it."""
     quality = DetectionQuality(min_height_px=min_height_px, min_visible=min_visible)
     for frame in frames:
-        image = frame.image
-        if through_jpeg:
-            image = cv2.imdecode(np.frombuffer(frame.jpeg(), np.uint8), cv2.IMREAD_COLOR)
+        image = _decoded(frame) if through_jpeg else frame.image
         quality.add(frame.people, detect(image), (image.shape[1], image.shape[0]))
     return quality
 
 
-def project_detector(model: str | None = None, input_size: int | None = None,
-                     score_threshold: float | None = None
-                     ) -> Callable[[np.ndarray], Sequence[Detection]]:
+def evaluate_sweep(frames: Iterable[RenderedFrame], detector: OnnxDetector,
+                   score_thresholds: Sequence[float], nms_ious: Sequence[float],
+                   min_height_px: int = 80, min_visible: float = 0.7
+                   ) -> dict[tuple[float, float], DetectionQuality]:
+    """:func:`evaluate` for every (score threshold, NMS IoU) pair, one model run per frame.
+
+    The model runs once per (JPEG-decoded) frame; each pair re-runs only the decode and NMS on
+    that output, so every cell is exactly what ``detector`` configured with that pair returns.
+    """
+    cells = {(t, u): DetectionQuality(min_height_px=min_height_px, min_visible=min_visible)
+             for t in score_thresholds for u in nms_ious}
+    for frame in frames:
+        image = _decoded(frame)
+        output, geometry = detector.raw_output(image)
+        for (threshold, nms_iou), quality in cells.items():
+            found = yolo.postprocess(output, geometry, detector.person_class_ids, threshold,
+                                     nms_iou, detector.max_detections,
+                                     detector.max_box_fraction)
+            quality.add(frame.people, found, (image.shape[1], image.shape[0]))
+    return cells
+
+
+def _decoded(frame: RenderedFrame) -> np.ndarray:
+    image = cv2.imdecode(np.frombuffer(frame.jpeg(), np.uint8), cv2.IMREAD_COLOR)
+    if image is None:
+        raise ValueError("a rendered frame's JPEG did not decode")
+    return image
+
+
+def project_onnx_detector(model: str | None = None, input_size: int | None = None,
+                          score_threshold: float | None = None) -> OnnxDetector:
     """The daemon's detector as ``[detector]`` configures it (default: its defaults), one thread.
 
     Args:
@@ -171,4 +202,11 @@ def project_detector(model: str | None = None, input_size: int | None = None,
     chosen = {"model": model, "input_size": input_size, "score_threshold": score_threshold}
     config = parse_model(DetectorConfig, {k: v for k, v in chosen.items() if v is not None},
                          source="detector")
-    return OnnxDetector.from_config(config).detect
+    return OnnxDetector.from_config(config)
+
+
+def project_detector(model: str | None = None, input_size: int | None = None,
+                     score_threshold: float | None = None
+                     ) -> Callable[[np.ndarray], Sequence[Detection]]:
+    """:func:`project_onnx_detector`'s ``detect``."""
+    return project_onnx_detector(model, input_size, score_threshold).detect
