@@ -72,6 +72,28 @@ def test_memory_is_bounded() -> None:
     assert all(table.sum() <= 100.0 + 1e-6 for table in evidence._same + evidence._diff)
 
 
+def _block(evidence: SlotEvidence, slot: str) -> int:
+    return next(i for i, block in enumerate(evidence._blocks) if block[0] == slot)
+
+
+def test_the_value_marginal_is_bounded_and_follows_recent_views() -> None:
+    from tdsp_core.attributes import VOCABULARY
+
+    evidence = SlotEvidence(SPACE, prior_strength=10.0, max_pairs=200.0)
+    k = _block(evidence, "upper_color")
+    black, green = (VOCABULARY["upper_color"].index(v) for v in ("black", "green"))
+    for track in range(5_000):  # a long day of black shirts
+        evidence.observe(("r1", track), _encoded(upper_color="black"))
+    assert all(values.sum() <= 200.0 + 1e-6 for values in evidence._values)
+    assert evidence.marginal(k)[black] > 0.9
+    for track in range(600):  # then the light (or the crowd) changes: green everywhere
+        evidence.observe(("r2", track), _encoded(upper_color="green"))
+    marginal = evidence.marginal(k)
+    assert marginal[green] > 0.8  # without the decay: 600 / 5,600 views, about 0.11
+    assert marginal[black] < 0.1
+    assert evidence._values[k].sum() <= 200.0 + 1e-6
+
+
 def test_one_view_each_scores_the_pair_llr_and_unknown_slots_nothing() -> None:
     evidence = SlotEvidence(SPACE)
     a, b = _encoded(upper_color="green"), _encoded(upper_color="green", lower_color="blue")

@@ -20,8 +20,8 @@ vocabulary calls near (``colors_near``, easily confused garment types) a fixed s
 value a twentieth of its base rate, and the rest to the value itself; ``P(. | different)`` starts as
 the product of the value marginals. Scoring works on
 :class:`~robot_runtime.clustering.similarity.AttributeSpace` encodings: one small matrix product
-per slot. Counts decay past ``max_pairs`` per slot: memory is fixed and the tables
-follow the robot's current light.
+per slot. Counts decay past ``max_pairs`` per slot (pair tables and value marginals alike):
+memory and weights are fixed and the tables follow the robot's current light.
 
 Pure: numpy and the standard library.
 """
@@ -51,7 +51,8 @@ class SlotEvidence:
         space: the column layout (and slot weights) of the encoded vote vectors.
         prior_strength: pseudo-pairs of each prior table (how many observed pairs it takes to
             move the ratio half way).
-        max_pairs: effective pairs kept per slot and table; older ones decay.
+        max_pairs: effective pairs kept per slot and table, and effective views per slot in
+            the value marginal; older ones decay.
         max_tracks: tracks whose latest encoded description is remembered (for same-track pairs).
     """
 
@@ -81,7 +82,11 @@ class SlotEvidence:
         """
         vector = np.asarray(encoded, dtype=np.float64)
         for k, (_, a, b, _) in enumerate(self._blocks):
-            self._values[k] += vector[a:b]
+            values = self._values[k]
+            values += vector[a:b]
+            total = values.sum()
+            if total > self.max_pairs:  # decays like the pair tables: recent views dominate
+                values *= self.max_pairs / total
         previous = self._latest.get(track)
         if previous is not None:
             self._add(self._same, previous, vector)
@@ -153,7 +158,7 @@ class SlotEvidence:
         _, a, b, near = self._blocks[k]
         size = b - a
         kappa = self.prior_strength
-        marginal = (self._values[k] + kappa / size) / (self._values[k].sum() + kappa)
+        marginal = self.marginal(k)
         same = self._same[k]
         row_prior = kappa / size
         confusion = ((same + row_prior * _confusion_prior(near, marginal))
@@ -163,6 +168,13 @@ class SlotEvidence:
         diff = self._diff[k]
         p_diff = (diff + kappa * np.outer(marginal, marginal)) / (diff.sum() + kappa)
         return np.clip(np.log(p_same) - np.log(p_diff), -MAX_LLR, MAX_LLR)
+
+    def marginal(self, k: int) -> np.ndarray:
+        """``(V,)`` value marginal ``pi`` of slot block ``k``: the (decayed) value counts plus
+        ``prior_strength`` uniform pseudo-views, normalized."""
+        size = self._blocks[k][2] - self._blocks[k][1]
+        kappa = self.prior_strength
+        return (self._values[k] + kappa / size) / (self._values[k].sum() + kappa)
 
     def refresh(self) -> None:
         """Recompute the ratios now (otherwise refreshed every ``REFRESH_EVERY`` pairs)."""
