@@ -17,6 +17,7 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 
 from tdsp_core.attributes import ATTRIBUTE_KEYS, PersonAttributes
+from tdsp_core.types import MERGE_NOTE_CHARS, MERGE_NOTES_KEPT
 
 EMBEDDING_DTYPES: tuple[str, ...] = ("float16", "int8")
 
@@ -164,3 +165,18 @@ def decode_robots(text: str) -> frozenset[str]:
     if not isinstance(data, list):
         raise ValueError("robots: expected a JSON list")
     return frozenset(str(r) for r in data)
+
+
+def encode_notes(notes: Iterable[str]) -> str:
+    """JSON list of the latest :data:`MERGE_NOTES_KEPT` merge explanations, each cut to
+    :data:`MERGE_NOTE_CHARS` characters."""
+    kept = [str(note)[:MERGE_NOTE_CHARS] for note in notes][-MERGE_NOTES_KEPT:]
+    return json.dumps(kept, separators=(",", ":"), ensure_ascii=False)
+
+
+def decode_notes(text: str) -> tuple[str, ...]:
+    """Inverse of :func:`encode_notes` (bounded the same way); raises ``ValueError`` on junk."""
+    data = json.loads(text)
+    if not isinstance(data, list) or not all(isinstance(note, str) for note in data):
+        raise ValueError("merge_notes: expected a JSON list of strings")
+    return tuple(note[:MERGE_NOTE_CHARS] for note in data[-MERGE_NOTES_KEPT:])

@@ -15,7 +15,7 @@ from tdsp_core.votes import merge_survivor, merge_votes
 
 _FOLD_COLUMNS = (
     "summary, embedding, embedding_scale, attribute_votes, member_count, first_seen, last_seen, "
-    "robots, revision"
+    "robots, revision, merge_notes"
 )
 
 
@@ -66,15 +66,16 @@ def fold(conn: sqlite3.Connection, victim: str, survivor: str) -> None:
     if gone is not None and kept is None:  # survivor unknown here: it takes over the record
         conn.execute(
             f"INSERT INTO clusters (cluster_id, {_FOLD_COLUMNS}) "
-            "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            (survivor, *gone[:8], int(gone[8]) + 1),
+            "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (survivor, *gone[:8], int(gone[8]) + 1, gone[9]),
         )
     elif gone is not None and kept is not None:
         votes = merge_votes(codec.decode_votes(kept[3]), codec.decode_votes(gone[3]))
         robots = codec.decode_robots(kept[7]) | codec.decode_robots(gone[7])
+        notes = codec.decode_notes(kept[9]) + codec.decode_notes(gone[9])
         conn.execute(
             "UPDATE clusters SET attribute_votes = ?, member_count = ?, first_seen = ?, "
-            "last_seen = ?, robots = ?, revision = ? WHERE cluster_id = ?",
+            "last_seen = ?, robots = ?, revision = ?, merge_notes = ? WHERE cluster_id = ?",
             (
                 codec.encode_votes(votes),
                 int(kept[4]) + int(gone[4]),
@@ -82,6 +83,7 @@ def fold(conn: sqlite3.Connection, victim: str, survivor: str) -> None:
                 max(kept[6], gone[6]),
                 codec.encode_robots(robots),
                 max(int(kept[8]), int(gone[8])) + 1,
+                codec.encode_notes(notes),
                 survivor,
             ),
         )

@@ -128,6 +128,11 @@ MIGRATIONS: tuple[Migration, ...] = (
         "observations: the describer's confidence per stated slot",
         ("ALTER TABLE observations ADD COLUMN slot_confidence TEXT NOT NULL DEFAULT '{}'",),
     ),
+    Migration(
+        3,
+        "clusters: the explanations of the latest merges into each cluster",
+        ("ALTER TABLE clusters ADD COLUMN merge_notes TEXT NOT NULL DEFAULT '[]'",),
+    ),
 )
 
 LATEST_VERSION = MIGRATIONS[-1].version

@@ -30,8 +30,12 @@ _OBS_COLUMNS = (
 )
 _CLUSTER_COLUMNS = (
     "cluster_id, summary, embedding, embedding_scale, attribute_votes, member_count, "
-    "first_seen, last_seen, robots, revision"
+    "first_seen, last_seen, robots, revision, merge_notes"
 )
+#: The same for a file opened read-only before migration 3 (no merge explanations yet).
+_CLUSTER_COLUMNS_V2 = _CLUSTER_COLUMNS.replace("merge_notes", "'[]'")
+#: The schema version that added ``clusters.merge_notes``.
+_MERGE_NOTES_VERSION = 3
 _BUSY_TIMEOUT_MS = 5_000
 
 
@@ -72,6 +76,7 @@ def rows_to_clusters(rows: list[tuple]) -> list[ClusterRecord]:
             last_seen=float(row[7]),
             robots=codec.decode_robots(row[8]),
             revision=int(row[9]),
+            merge_notes=codec.decode_notes(row[10]),
         )
         for row, embedding in zip(rows, embeddings, strict=True)
     ]
@@ -109,12 +114,19 @@ def _connect_readonly(path: Path) -> sqlite3.Connection:
 
 
 class StoreReader:
-    """Read methods of the store over one SQLite connection (thread-safe through a lock)."""
+    """Read methods of the store over one SQLite connection (thread-safe through a lock).
 
-    def __init__(self, conn: sqlite3.Connection, path: Path) -> None:
+    ``schema_version``: the file's (a read-only file is not migrated: an older one is read
+    with the columns it has).
+    """
+
+    def __init__(self, conn: sqlite3.Connection, path: Path,
+                 schema_version: int = LATEST_VERSION) -> None:
         self._conn = conn
         self._path = path
         self._lock = threading.RLock()
+        self._cluster_columns = (_CLUSTER_COLUMNS if schema_version >= _MERGE_NOTES_VERSION
+                                 else _CLUSTER_COLUMNS_V2)
 
     @classmethod
     def open_readonly(cls, path: str | Path) -> StoreReader:
@@ -143,7 +155,7 @@ class StoreReader:
         except StoreError:
             conn.close()
             raise
-        return StoreReader(conn, path)  # never the writer subclass
+        return StoreReader(conn, path, version)  # never the writer subclass
 
     @property
     def path(self) -> Path:
@@ -195,7 +207,7 @@ class StoreReader:
         target = self.resolve(cluster_id)
         with self._sql("get_cluster") as conn:
             row = conn.execute(
-                f"SELECT {_CLUSTER_COLUMNS} FROM clusters WHERE cluster_id = ?", (target,)
+                f"SELECT {self._cluster_columns} FROM clusters WHERE cluster_id = ?", (target,)
             ).fetchone()
             return rows_to_clusters([row])[0] if row else None
 
@@ -203,7 +215,7 @@ class StoreReader:
         """Every live (not absorbed, not evicted) cluster, most recently seen first."""
         with self._sql("clusters") as conn:
             rows = conn.execute(
-                f"SELECT {_CLUSTER_COLUMNS} FROM clusters ORDER BY last_seen DESC, cluster_id"
+                f"SELECT {self._cluster_columns} FROM clusters ORDER BY last_seen DESC, cluster_id"
             ).fetchall()
             return rows_to_clusters(rows)
 

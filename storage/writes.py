@@ -60,7 +60,8 @@ def thumbnail_refused(obs: Observation, row: tuple) -> bool:
 
 
 def cluster_row(record: ClusterRecord, dtype: str) -> tuple:
-    """Validate and encode a cluster record (the first 10 ``clusters`` columns)."""
+    """Validate and encode a cluster record (the first 10 ``clusters`` columns and
+    ``merge_notes``)."""
     try:
         blob, scale = codec.encode_embedding(record.embedding, dtype)
     except ValueError as error:
@@ -71,7 +72,7 @@ def cluster_row(record: ClusterRecord, dtype: str) -> tuple:
         record.cluster_id, record.summary, blob, scale,
         codec.encode_votes(record.attribute_votes), int(record.member_count),
         float(record.first_seen), float(record.last_seen), codec.encode_robots(record.robots),
-        int(record.revision),
+        int(record.revision), codec.encode_notes(record.merge_notes),
     )  # fmt: skip
 
 
@@ -173,14 +174,15 @@ def upsert_cluster(conn: sqlite3.Connection, row: tuple) -> bool:
         return False
     conn.execute(
         "INSERT INTO clusters (cluster_id, summary, embedding, embedding_scale, "
-        "attribute_votes, member_count, first_seen, last_seen, robots, revision) "
-        "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT(cluster_id) DO UPDATE SET "
+        "attribute_votes, member_count, first_seen, last_seen, robots, revision, merge_notes) "
+        "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT(cluster_id) DO UPDATE SET "
         "summary = excluded.summary, embedding = excluded.embedding, "
         "embedding_scale = excluded.embedding_scale, "
         "attribute_votes = excluded.attribute_votes, "
         "member_count = excluded.member_count, first_seen = excluded.first_seen, "
         "last_seen = excluded.last_seen, robots = excluded.robots, "
-        "revision = max(excluded.revision, clusters.revision + 1)",
+        "revision = max(excluded.revision, clusters.revision + 1), "
+        "merge_notes = excluded.merge_notes",
         row,
     )
     return True

@@ -19,6 +19,10 @@ from tdsp_core.attributes import PersonAttributes
 Box = tuple[float, float, float, float]
 #: A track's life-cycle state (see :mod:`robot_runtime.perception.tracking.botsort`).
 TrackState = Literal["tentative", "confirmed", "lost"]
+#: Merge explanations a cluster keeps (the latest; see ``ClusterRecord.merge_notes``).
+MERGE_NOTES_KEPT = 8
+#: Longest merge explanation kept [characters]; longer ones are cut.
+MERGE_NOTE_CHARS = 300
 
 
 @dataclass(frozen=True, slots=True)
@@ -101,6 +105,8 @@ class ClusterRecord:
 
     ``cluster_id`` is globally unique, ``"<creating robot>:c<seq>"``. ``attribute_votes`` maps an
     attribute key to ``{value: weight}``; ``revision`` increases on every change of the record.
+    ``merge_notes`` explains the latest merges into it, oldest first, at most
+    :data:`MERGE_NOTES_KEPT` (one line each: what matched and the score that decided).
     """
 
     cluster_id: str
@@ -112,6 +118,7 @@ class ClusterRecord:
     last_seen: float
     robots: frozenset[str]  # origin robots of its members
     revision: int = 0
+    merge_notes: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)

@@ -43,7 +43,7 @@ def test_json_output_and_image(
     hits = json.loads(capsys.readouterr().out)
     assert len(hits) == 3
     assert set(hits[0]) == {"cluster_id", "score", "summary", "members", "robots",
-                            "explanation", "thumbnail"}
+                            "explanation", "merges", "thumbnail"}
     assert hits[0]["cluster_id"] == clusters["green"]
     assert hits[0]["thumbnail"] == {"bytes": len(JPEG_1PX), "path": str(image)}
     assert image.read_bytes() == JPEG_1PX
@@ -57,6 +57,39 @@ def test_table_output(socket_path: tuple[str, dict[str, str]],
     lines = out.splitlines()
     assert lines[0].split()[:3] == ["#", "score", "seen"]
     assert clusters["red"] in lines[1] and "matches:" in out
+
+
+def test_merge_explanations_are_shown(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from robot_runtime.clustering.engine import ClusterEngine
+    from robot_runtime.config.clustering import ClusteringConfig
+    from robot_runtime.summaries import ConsensusSummarizer
+    from storage.limits import StoreLimits
+    from storage.store import Store
+    from tests.clustering_fakes import PEOPLE, observation
+
+    folder = Path(tempfile.mkdtemp(prefix="tdsp-m-", dir="/tmp"))
+    with Store.open(folder / "store.sqlite", StoreLimits(), "r1") as store:
+        engine = ClusterEngine(ClusteringConfig(), "r1", bag_embed, ConsensusSummarizer(),
+                               next_seq=store.next_seq)
+        for seq, track in enumerate((1, 1, 2), 1):  # the second track joins by similarity
+            obs = observation(store.next_seq(), PEOPLE["green"], track_id=track, t=float(seq))
+            step = engine.assign(obs)
+            store.commit(observations=[(obs, step.cluster_id)], clusters=step.changed)
+        store.commit(clusters=engine.flush(10.0))
+    (note,) = engine.record("r1:c1").merge_notes  # type: ignore[union-attr]
+    assert "upper_color=green" in note
+    reader = StoreReader.open_readonly(folder / "store.sqlite")
+    service = QueryService(reader, QueryEngine(reader, bag_embed, parse_attributes))
+    try:
+        assert service("cluster", {"id": "r1:c1"})["merges"] == [note]
+        with QueryServer(folder / "q.sock", service) as server:
+            assert main(["query", "a green t-shirt", "--socket", str(server.path), "--json"]) == 0
+            assert json.loads(capsys.readouterr().out)[0]["merges"] == [note]
+            assert main(["query", "a green t-shirt", "--socket", str(server.path)]) == 0
+            assert f"merge: {note}" in capsys.readouterr().out
+    finally:
+        reader.close()
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 @pytest.mark.parametrize(

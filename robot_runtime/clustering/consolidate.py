@@ -11,6 +11,7 @@ Pure: numpy and the standard library; unit-tested without an engine.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -64,6 +65,17 @@ def plan_merges(
     return [sorted(group) for group in members.values() if len(group) > 1]
 
 
+@dataclass(frozen=True, slots=True)
+class Attachment:
+    """Fragment ``index`` joins the group headed by ``head``: its best ``score`` there, and the
+    best score to any other group, ``runner_up`` (``-inf`` when none)."""
+
+    index: int
+    head: int
+    score: float
+    runner_up: float
+
+
 def plan_attachments(
     scores: np.ndarray,
     sizes: np.ndarray,
@@ -90,7 +102,22 @@ def plan_attachments(
         margin: minimum lead of the best group over the second best.
         max_size: largest fragment that may be attached.
     """
-    n = int(scores.shape[0])
+    attachments = decide_attachments(scores, sizes, groups, cannot_link, threshold, margin,
+                                     max_size)
+    return attach(scores.shape[0], groups, attachments)
+
+
+def attach(n: int, groups: list[list[int]], attachments: Iterable[Attachment]) -> list[list[int]]:
+    """The merge ``groups`` of ``n`` rows extended by the ``attachments``, sorted, disjoint."""
+    members = _members(n, groups)[1]
+    for attachment in attachments:
+        members[attachment.head].append(attachment.index)
+        members.pop(attachment.index, None)
+    return [sorted(group) for group in members.values() if len(group) > 1]
+
+
+def _members(n: int, groups: list[list[int]]) -> tuple[list[int], dict[int, list[int]]]:
+    """``(group head of each row, head -> its rows)``; each ungrouped row heads itself."""
     group_of = list(range(n))
     members: dict[int, list[int]] = {i: [i] for i in range(n)}
     for group in groups:
@@ -99,6 +126,22 @@ def plan_attachments(
             group_of[i] = head
             members.pop(i, None)
         members[head] = list(group)
+    return group_of, members
+
+
+def decide_attachments(
+    scores: np.ndarray,
+    sizes: np.ndarray,
+    groups: list[list[int]],
+    cannot_link: Iterable[tuple[int, int]],
+    threshold: float,
+    margin: float,
+    max_size: int,
+) -> list[Attachment]:
+    """The attachments of :func:`plan_attachments` (same arguments), with the scores that
+    decided them (for the merge explanations)."""
+    n = int(scores.shape[0])
+    group_of, members = _members(n, groups)
     forbidden: dict[int, set[int]] = {}
     for a, b in cannot_link:
         if a != b:
@@ -106,7 +149,7 @@ def plan_attachments(
             forbidden.setdefault(b, set()).add(a)
     head_total = {head: sum(int(sizes[m]) for m in group) for head, group in members.items()}
     total = np.array([head_total[group_of[j]] for j in range(n)])
-    attach: dict[int, int] = {}
+    out: list[Attachment] = []
     for i in range(n):
         if len(members[group_of[i]]) > 1 or sizes[i] > max_size:
             continue
@@ -124,8 +167,5 @@ def plan_attachments(
         head, score = ranked[0]
         runner_up = ranked[1][1] if len(ranked) > 1 else -np.inf
         if score >= threshold and score - runner_up >= margin:
-            attach[i] = head
-    for i, head in attach.items():
-        members[head].append(i)
-        members.pop(group_of[i], None)
-    return [sorted(group) for group in members.values() if len(group) > 1]
+            out.append(Attachment(i, head, score, runner_up))
+    return out

@@ -19,9 +19,10 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
-from robot_runtime.clustering.consolidate import plan_attachments, plan_merges
+from robot_runtime.clustering.consolidation import consolidate
 from robot_runtime.clustering.evidence import SlotEvidence
 from robot_runtime.clustering.hybrid import HybridPolicy
+from robot_runtime.clustering.notes import merge_note, threshold_text
 from robot_runtime.clustering.paper import PaperPolicy
 from robot_runtime.clustering.remote import apply_remote_merge, fold_remote, load_records
 from robot_runtime.clustering.similarity import AttributeSpace, normalize
@@ -169,6 +170,8 @@ class ClusterEngine:
         if cluster_id is None:
             cluster_id = self._create(obs, embedding)
         else:
+            if reason == "matched":  # a new track joins by similarity: explain why
+                table[cluster_id].note(self._join_note(key, obs, cluster_id, embedding, attributes))
             self._join(table[cluster_id], obs, embedding)
         state = table[cluster_id]
         table.attach_track(key, state)
@@ -220,6 +223,15 @@ class ClusterEngine:
         if scores[best] >= self.policy.threshold:
             return index.ids[int(rows[best])], "matched", float(scores[best])
         return None, "new", float(scores[best]) if np.isfinite(scores[best]) else None
+
+    def _join_note(self, key: TrackKey, obs: Observation, cluster_id: str, embedding: np.ndarray,
+                   attributes: np.ndarray) -> str:
+        votes = votes_of(obs.attributes, obs.confidence, obs.slot_confidence)
+        parts = self.policy.score_parts(self.table.index, self.table.index.row(cluster_id),
+                                        embedding, attributes)
+        return merge_note(f"track {key[0]}/{key[1]} joined",
+                          *self.space.explain(votes, self.table[cluster_id].votes),
+                          threshold_text(parts, self.policy.threshold))
 
     def _create(self, obs: Observation, embedding: np.ndarray) -> str:
         self.cluster_seq += 1
@@ -317,40 +329,16 @@ class ClusterEngine:
         """Merge fragments whose combined score exceeds ``consolidate_threshold``.
 
         Cannot-link constraints hold across the merge. Returns the merge records (absorbed ->
-        survivor, survivor = smaller id) and the survivors' records. Paper mode: no-op.
+        survivor, survivor = smaller id) and the survivors' records, each merge explained in
+        the survivor's ``merge_notes``. Paper mode: no-op.
         """
-        if not self.policy.consolidates or len(self.table) < 2:
-            return Update()
-        index = self.table.index
-        rows = index.live_rows()
-        ids = [index.ids[int(r)] for r in rows]
-        position = {cluster_id: i for i, cluster_id in enumerate(ids)}
-        scores = self.policy.pairwise(index, rows)
-        links = [
-            (position[a], position[b])
-            for a, b in self.table.tracks.cluster_links()
-            if a in position and b in position
-        ]
-        groups = plan_merges(scores, links, self.policy.consolidate_threshold)
-        if self.config.attach_max_views > 0:
-            sizes = np.array([self.table[c].member_count if c is not None else 0 for c in ids])
-            groups = plan_attachments(scores, sizes, groups, links, self.config.attach_threshold,
-                                      self.config.attach_margin, self.config.attach_max_views)
-        merges: list[MergeRecord] = []
-        changed: list[ClusterRecord] = []
-        for group in groups:
-            names = sorted(name for name in (ids[i] for i in group) if name is not None)
-            survivor = self.table[names[0]]
-            for absorbed in names[1:]:
-                merges.append(self.absorb(survivor, self.table[absorbed], now))
-            changed.append(survivor.record())
-        if merges:
-            logger.info("consolidation merged %d clusters into %d", len(merges), len(groups))
-        return Update(tuple(changed), tuple(merges))
+        return consolidate(self, now)
 
-    def absorb(self, survivor: ClusterState, absorbed: ClusterState, now: float) -> MergeRecord:
-        """Fold ``absorbed`` into ``survivor`` and return this robot's merge record of it."""
-        self.table.fold(survivor, absorbed, now)
+    def absorb(self, survivor: ClusterState, absorbed: ClusterState, now: float,
+               note: str = "") -> MergeRecord:
+        """Fold ``absorbed`` into ``survivor`` (``note``: why, kept with the survivor) and
+        return this robot's merge record of it."""
+        self.table.fold(survivor, absorbed, now, note)
         return MergeRecord(
             absorbed.cluster_id, survivor.cluster_id, now, self.robot_id, self._seq()
         )

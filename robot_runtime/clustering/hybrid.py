@@ -19,6 +19,7 @@ import numpy as np
 
 from robot_runtime.clustering.evidence import SlotEvidence
 from robot_runtime.clustering.index import ClusterIndex
+from robot_runtime.clustering.notes import ScoreParts
 from robot_runtime.clustering.similarity import AttributeSpace
 from robot_runtime.config.clustering import ClusteringConfig
 
@@ -61,6 +62,21 @@ class HybridPolicy:
         cos = index.centroid @ embedding
         agree = self._agreement(attributes, index.attributes)[0]
         return (cos + self.attribute_weight * agree)[rows]
+
+    def score_parts(self, index: ClusterIndex, row: int, embedding: np.ndarray,
+                    attributes: np.ndarray) -> ScoreParts:
+        """The parts of :meth:`scores` for one row (for a merge explanation)."""
+        agreement = self._agreement(attributes, index.attributes[row])[0, 0]
+        return self._parts(float(index.centroid[row] @ embedding), float(agreement))
+
+    def pair_parts(self, index: ClusterIndex, a: int, b: int) -> ScoreParts:
+        """The parts of :meth:`pairwise` for rows ``a`` and ``b``."""
+        agreement = self._agreement(index.attributes[a], index.attributes[b])[0, 0]
+        return self._parts(float(index.centroid[a] @ index.centroid[b]), float(agreement))
+
+    def _parts(self, cosine: float, agreement: float) -> ScoreParts:
+        return ScoreParts(cosine, agreement, self.attribute_weight, "cosine",
+                          "evidence" if self.evidence is not None else "agreement")
 
     def keeps_track(self, score: float) -> bool:
         """A track whose new description contradicts its cluster this much leaves it (ID switch)."""

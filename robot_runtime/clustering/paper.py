@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from robot_runtime.clustering.index import ClusterIndex
+from robot_runtime.clustering.notes import ScoreParts
 from robot_runtime.config.clustering import ClusteringConfig
 
 
@@ -32,6 +33,8 @@ class PaperPolicy:
     #: summary embedding as centroid.
     text_centroids = True
     summary_debounce_s: float | None = 0.0  # regenerate at once
+    #: What the cosine compares (named in merge explanations).
+    cosine_label = "summary cosine"
 
     def __init__(self, config: ClusteringConfig) -> None:
         self.threshold = config.threshold
@@ -58,6 +61,16 @@ class PaperPolicy:
             raise ValueError(f"{self.name} embedding of size {embedding.shape[0]}, the clusters' "
                              f"vectors have {vectors.shape[1]}")
         return (vectors @ embedding)[rows]
+
+    def score_parts(self, index: ClusterIndex, row: int, embedding: np.ndarray,
+                    attributes: np.ndarray) -> ScoreParts:
+        """The parts of :meth:`scores` for one row (for a merge explanation): the cosine."""
+        return ScoreParts(float(self._vectors(index)[row] @ embedding), label=self.cosine_label)
+
+    def pair_parts(self, index: ClusterIndex, a: int, b: int) -> ScoreParts:
+        """The parts of :meth:`pairwise` for rows ``a`` and ``b``."""
+        vectors = self._vectors(index)
+        return ScoreParts(float(vectors[a] @ vectors[b]), label=self.cosine_label)
 
     def keeps_track(self, score: float) -> bool:
         """Paper mode trusts the tracker: a track never leaves its cluster."""

@@ -2,8 +2,8 @@
 
 Clients of the engine's :class:`~robot_runtime.clustering.table.ClusterTable`, called by
 :class:`robot_runtime.clustering.engine.ClusterEngine`, which they reach only through the small
-:class:`Host` protocol (its table, policy, configuration and merge-record maker), so this module
-does not import the engine. Pure: numpy and the standard library.
+:class:`~robot_runtime.clustering.host.Host` protocol, so this module does not import the
+engine. Pure: numpy and the standard library.
 """
 
 from __future__ import annotations
@@ -12,12 +12,11 @@ import logging
 import re
 from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Protocol
 
 import numpy as np
 
-from robot_runtime.clustering.hybrid import HybridPolicy
-from robot_runtime.clustering.paper import PaperPolicy
+from robot_runtime.clustering.host import Host
+from robot_runtime.clustering.notes import merge_note, threshold_text
 from robot_runtime.clustering.similarity import normalize
 from robot_runtime.clustering.state import (
     Assignment,
@@ -26,27 +25,9 @@ from robot_runtime.clustering.state import (
     TrackKey,
     Update,
 )
-from robot_runtime.clustering.table import ClusterTable
-from robot_runtime.clustering.visual import VisualPolicy
-from robot_runtime.config.clustering import ClusteringConfig
 from tdsp_core.errors import InputError
-from tdsp_core.types import ClusterRecord, Description, MergeRecord, Observation
-from tdsp_core.votes import Votes, add_votes, merge_survivor
-
-
-class Host(Protocol):
-    """What these functions use of the engine."""
-
-    table: ClusterTable
-    policy: PaperPolicy | HybridPolicy | VisualPolicy
-    config: ClusteringConfig
-    robot_id: str
-    cluster_seq: int
-
-    def absorb(self, survivor: ClusterState, absorbed: ClusterState,
-               now: float) -> MergeRecord: ...
-
-    def encode_votes(self, votes: Votes) -> np.ndarray: ...
+from tdsp_core.types import MERGE_NOTES_KEPT, ClusterRecord, Description, MergeRecord, Observation
+from tdsp_core.votes import add_votes, merge_survivor
 
 logger = logging.getLogger(__name__)
 
@@ -90,6 +71,7 @@ def state_from_record(
         robots=set(record.robots) | {o.origin for o in members},
         recent=deque(_descriptions(members), maxlen=recent),
         revision=record.revision,
+        notes=deque(record.merge_notes, maxlen=MERGE_NOTES_KEPT),
     )
 
 
@@ -150,15 +132,16 @@ def _register_tracks(
 
 def _best_local(
     engine: Host, remote: ClusterState, members: Sequence[Observation]
-) -> tuple[str | None, float | None]:
+) -> tuple[str | None, float | None, str]:
+    """``(local cluster the remote one merges with or None, deciding score, why)``."""
     table, index = engine.table, engine.table.index
     for obs in members:  # a member track already held here links the clusters
         local = table.live(table.tracks.cluster_of((obs.origin, obs.track_id)))
         if local is not None:
-            return local.cluster_id, None
+            return local.cluster_id, None, f"shares track {obs.origin}/{obs.track_id}"
     rows = index.live_rows()
     if rows.size == 0:
-        return None, None
+        return None, None, ""
     embedding = remote.centroid() if engine.policy.matches_by_centroid else remote.summary_embedding
     encoded = engine.encode_votes(remote.votes)
     scores = engine.policy.scores(index, rows, embedding, encoded)
@@ -171,8 +154,10 @@ def _best_local(
                 scores[np.searchsorted(rows, index.row(cluster))] = -np.inf
     best = int(np.argmax(scores))
     if scores[best] >= engine.policy.threshold:
-        return index.ids[int(rows[best])], float(scores[best])
-    return None, None
+        row = int(rows[best])
+        parts = engine.policy.score_parts(index, row, embedding, encoded)
+        return index.ids[row], float(scores[best]), threshold_text(parts, engine.policy.threshold)
+    return None, None, ""
 
 
 def fold_remote(
@@ -193,7 +178,7 @@ def fold_remote(
     remote = state_from_record(cluster, fresh, engine.config.recent_descriptions, dim)
     for obs in fresh:
         table.mark_seen(obs.obs_id)
-    local_id, score = _best_local(engine, remote, fresh)
+    local_id, score, why = _best_local(engine, remote, fresh)
     merges: tuple[MergeRecord, ...] = ()
     reason: AssignmentReason
     if local_id is None:
@@ -201,12 +186,14 @@ def fold_remote(
         survivor, created, reason = remote, True, "new"
     else:
         local = table[local_id]
+        note = merge_note(f"swarm cluster {remote.cluster_id} and {local_id} merged",
+                          *engine.space.explain(remote.votes, local.votes), why)
         if remote.cluster_id < local_id:  # the smaller id survives, on every robot
-            merges = (engine.absorb(remote, local, now),)  # frees local's row first
+            merges = (engine.absorb(remote, local, now, note),)  # frees local's row first
             table.put(remote)
             survivor, created = remote, True
         else:  # absorbed on arrival: never held on its own
-            merges = (engine.absorb(local, remote, now),)
+            merges = (engine.absorb(local, remote, now, note),)
             survivor, created = local, False
         reason = "matched"
     _register_tracks(engine, survivor, fresh)
@@ -229,10 +216,14 @@ def apply_remote_merge(engine: Host, merge: MergeRecord, now: float) -> Update:
     if victim is None:
         table.alias(victim_id, survivor_id)
         return Update()
+    decided = f"merge decided by {merge.origin} ({merge.absorbed} into {merge.into})"
     if survivor is None:  # the survivor is unknown here: the victim's state takes its id
         table.rename(victim, survivor_id)
+        victim.note(f"{victim_id} renamed {survivor_id}: {decided}")
         return Update(changed=(victim.record(),))
-    table.fold(survivor, victim, now)
+    note = merge_note(f"{victim_id} merged", *engine.space.explain(victim.votes, survivor.votes),
+                      decided)
+    table.fold(survivor, victim, now, note)
     return Update(changed=(survivor.record(),))
 
 

@@ -1,7 +1,8 @@
 """In-memory cluster state and the track registry of the clustering engine (pure, bounded), and
 the decisions it returns (:class:`Assignment`, :class:`Update`).
 
-Bounds: each cluster keeps at most ``recent`` member descriptions (for its summary); the track
+Bounds: each cluster keeps at most ``recent`` member descriptions (for its summary) and
+``MERGE_NOTES_KEPT`` merge explanations; the track
 registry keeps at most ``max_tracks`` tracks (least recently seen dropped) with at most
 ``max_links`` cannot-link partners each.
 """
@@ -15,7 +16,13 @@ from typing import Literal
 import numpy as np
 
 from robot_runtime.clustering.similarity import normalize
-from tdsp_core.types import ClusterRecord, Description, MergeRecord
+from tdsp_core.types import (
+    MERGE_NOTE_CHARS,
+    MERGE_NOTES_KEPT,
+    ClusterRecord,
+    Description,
+    MergeRecord,
+)
 from tdsp_core.votes import Votes, merge_votes
 
 TrackKey = tuple[str, int]  # (origin robot, track id)
@@ -65,6 +72,13 @@ class ClusterState:
     recent: deque[Description]
     revision: int = 0
     tracks: set[TrackKey] = field(default_factory=set)
+    #: Why clusters and tracks were merged into it, oldest first (bounded).
+    notes: deque[str] = field(default_factory=lambda: deque(maxlen=MERGE_NOTES_KEPT))
+
+    def note(self, text: str) -> None:
+        """Keep one merge explanation (cut to ``MERGE_NOTE_CHARS``; the oldest goes first)."""
+        if text:
+            self.notes.append(text[:MERGE_NOTE_CHARS])
 
     def centroid(self) -> np.ndarray:
         """``(D,)`` L2-normalized mean member embedding."""
@@ -81,10 +95,12 @@ class ClusterState:
             last_seen=self.last_seen,
             robots=frozenset(self.robots),
             revision=self.revision,
+            merge_notes=tuple(self.notes),
         )
 
-    def absorb(self, other: ClusterState) -> None:
-        """Take over ``other``'s members (votes, centroid, counts, robots, descriptions)."""
+    def absorb(self, other: ClusterState, note: str = "") -> None:
+        """Take over ``other``'s members (votes, centroid, counts, robots, descriptions) and its
+        merge explanations, then keep ``note``, the explanation of this merge."""
         self.votes = merge_votes(self.votes, other.votes)
         self.centroid_sum = self.centroid_sum + other.centroid_sum
         self.centroid_weight += other.centroid_weight
@@ -94,6 +110,8 @@ class ClusterState:
         self.robots |= other.robots
         self.recent.extend(other.recent)
         self.tracks |= other.tracks
+        self.notes.extend(other.notes)
+        self.note(note)
         self.revision += 1
 
 

@@ -145,9 +145,11 @@ class ClusterTable:
         victim = min(self._clusters.values(), key=lambda s: (s.member_count >= 3, s.last_seen))
         self.drop(victim.cluster_id)
 
-    def fold(self, survivor: ClusterState, absorbed: ClusterState, now: float) -> None:
-        """Merge ``absorbed`` into ``survivor``: members, tracks, alias; summary due."""
-        survivor.absorb(absorbed)
+    def fold(self, survivor: ClusterState, absorbed: ClusterState, now: float,
+             note: str = "") -> None:
+        """Merge ``absorbed`` into ``survivor``: members, tracks, alias; summary due; ``note``
+        (why) kept with the survivor's merge explanations."""
+        survivor.absorb(absorbed, note)
         for key in absorbed.tracks:
             entry = self.tracks.get(key)
             if entry is not None:

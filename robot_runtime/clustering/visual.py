@@ -27,6 +27,7 @@ class VisualPolicy(PaperPolicy):
     text_centroids = False
     #: Summaries never decide membership here, so they use the summary section's debounce.
     summary_debounce_s: float | None = None
+    cosine_label = "visual cosine"
 
     def __init__(self, config: ClusteringConfig) -> None:
         super().__init__(config)

@@ -3,7 +3,8 @@
 With ``--socket`` (default: ``query.socket`` of ``--config``, else ``/run/tdsp/query.sock``) the
 running daemon ranks; with ``--db`` the store file (e.g. copied off a robot) is opened read-only
 and ranked here, which loads the sentence embedder. ``--json`` prints
-``[{"cluster_id", "score", "summary", "members", "robots", "explanation", "thumbnail"}, ...]``;
+``[{"cluster_id", "score", "summary", "members", "robots", "explanation", "merges",
+"thumbnail"}, ...]`` (``merges``: why clusters were merged into it, oldest first);
 ``--image`` writes the best hit's thumbnail JPEG.
 """
 
@@ -20,7 +21,8 @@ from robot_runtime.config import QueryConfig
 from robot_runtime.query.engine import MAX_QUERY_CHARS, check_query_text
 from tdsp_core.errors import InputError, StoreError
 
-JSON_KEYS = ("cluster_id", "score", "summary", "members", "robots", "explanation", "thumbnail")
+JSON_KEYS = ("cluster_id", "score", "summary", "members", "robots", "explanation", "merges",
+             "thumbnail")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -104,7 +106,8 @@ def _write_image(hits: list[dict[str, Any]], out: Path) -> None:
 
 
 def format_table(hits: list[dict[str, Any]]) -> str:
-    """A readable table: rank, score, members, robots, cluster id, summary, explanation."""
+    """A readable table: rank, score, members, robots, cluster id, summary, explanation, and
+    under each cluster the explanations of its latest merges."""
     if not hits:
         return "no clusters match (the store is empty)"
     lines = [f"{'#':>2}  {'score':>6}  {'seen':>4}  {'robots':<14} {'cluster':<16} summary"]
@@ -121,4 +124,6 @@ def format_table(hits: list[dict[str, Any]]) -> str:
             lines.append(f"{'':>16}matches: {matched}")
         if conflicted:
             lines.append(f"{'':>16}conflicts: {conflicted}")
+        for note in hit.get("merges") or []:
+            lines.append(f"{'':>16}merge: {note}")
     return "\n".join(lines)

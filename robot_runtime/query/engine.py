@@ -60,6 +60,7 @@ class QueryHit:
     last_seen: float
     matched: tuple[SlotVerdict, ...]
     conflicted: tuple[SlotVerdict, ...]
+    merges: tuple[str, ...] = ()  # the cluster's merge explanations, oldest first
 
     def explanation(self) -> dict[str, list[str]]:
         """``{"matched": ["upper_color=green"], "conflicted": ["lower_color: asked black, seen
@@ -83,6 +84,7 @@ class QueryHit:
             "first_seen": self.first_seen,
             "last_seen": self.last_seen,
             "explanation": self.explanation(),
+            "merges": list(self.merges),
         }
 
 
@@ -244,6 +246,7 @@ class QueryEngine:
             last_seen=record.last_seen,
             matched=tuple(matched),
             conflicted=tuple(conflicted),
+            merges=record.merge_notes,
         )
 
 

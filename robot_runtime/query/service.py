@@ -60,6 +60,7 @@ def cluster_json(record: ClusterRecord) -> dict[str, Any]:
         "last_seen": record.last_seen,
         "revision": record.revision,
         "attribute_votes": record.attribute_votes,
+        "merges": list(record.merge_notes),
     }
 
 
