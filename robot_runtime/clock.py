@@ -95,6 +95,10 @@ class TimeBase:
             self._last = (shared, mono)
         return shared
 
+    def monotonic(self) -> float:
+        """The local monotonic time now [s] (for durations)."""
+        return self._monotonic()
+
     def last(self) -> float:
         """The shared time of the last read [s] (reads now on first use); never notes a step, so
         a reader of it (the store's retention) stays on the base the writer last followed."""

@@ -133,6 +133,17 @@ MIGRATIONS: tuple[Migration, ...] = (
         "clusters: the explanations of the latest merges into each cluster",
         ("ALTER TABLE clusters ADD COLUMN merge_notes TEXT NOT NULL DEFAULT '[]'",),
     ),
+    Migration(
+        4,
+        "core_state: the clustering core's learned state, one blob per name",
+        (
+            """CREATE TABLE core_state (
+                name TEXT PRIMARY KEY,
+                saved_at REAL NOT NULL,
+                state BLOB NOT NULL
+            )""",
+        ),
+    ),
 )
 
 LATEST_VERSION = MIGRATIONS[-1].version

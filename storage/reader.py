@@ -34,8 +34,9 @@ _CLUSTER_COLUMNS = (
 )
 #: The same for a file opened read-only before migration 3 (no merge explanations yet).
 _CLUSTER_COLUMNS_V2 = _CLUSTER_COLUMNS.replace("merge_notes", "'[]'")
-#: The schema version that added ``clusters.merge_notes``.
+#: The schema versions that added ``clusters.merge_notes`` and ``core_state``.
 _MERGE_NOTES_VERSION = 3
+_CORE_STATE_VERSION = 4
 _BUSY_TIMEOUT_MS = 5_000
 
 
@@ -127,6 +128,7 @@ class StoreReader:
         self._lock = threading.RLock()
         self._cluster_columns = (_CLUSTER_COLUMNS if schema_version >= _MERGE_NOTES_VERSION
                                  else _CLUSTER_COLUMNS_V2)
+        self._has_core_state = schema_version >= _CORE_STATE_VERSION
 
     @classmethod
     def open_readonly(cls, path: str | Path) -> StoreReader:
@@ -240,6 +242,14 @@ class StoreReader:
                 (target,),
             ).fetchone()
         return row[0] if row else None
+
+    def saved_state(self, name: str) -> bytes | None:
+        """The clustering core's learned state ``name`` (``Store.put_state``), None if none."""
+        if not self._has_core_state:
+            return None
+        with self._sql("saved_state") as conn:
+            row = conn.execute("SELECT state FROM core_state WHERE name = ?", (name,)).fetchone()
+        return bytes(row[0]) if row else None
 
     # ---- observations and exchange -----------------------------------------------------
 

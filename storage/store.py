@@ -337,6 +337,10 @@ class Store(StoreReader):
             with self._sql("checkpoint"):
                 self._conn.execute("PRAGMA wal_checkpoint(PASSIVE)").fetchone()
 
+    def put_state(self, name: str, state: bytes) -> None:
+        """Keep the clustering core's learned state ``name`` (one row per name, replaced)."""
+        self._write("put_state", lambda conn: writes.put_state(conn, name, state, self._clock()))
+
     # ---- bounds ------------------------------------------------------------------------------
 
     def enforce_bounds(self, protect: Iterable[str] = ()) -> EvictionReport:

@@ -23,6 +23,9 @@ OBSERVATION_COLUMNS = (
     "embedding, embedding_scale, confidence, thumbnail, slot_confidence"
 )
 _THUMBNAIL = 16
+#: Largest blob of :func:`put_state` [bytes], and the longest name [characters].
+MAX_STATE_BYTES = 8 << 20
+MAX_STATE_NAME = 64
 _CHUNK = 500  # ids per "IN (...)" lookup, well under SQLite's variable limit
 
 
@@ -186,3 +189,17 @@ def upsert_cluster(conn: sqlite3.Connection, row: tuple) -> bool:
         row,
     )
     return True
+
+
+def put_state(conn: sqlite3.Connection, name: str, state: bytes, saved_at: float) -> None:
+    """Insert or replace the ``core_state`` row ``name`` (one row per name).
+
+    Raises:
+        InputError: an empty or overlong name, or a blob over :data:`MAX_STATE_BYTES`.
+    """
+    if not name or len(name) > MAX_STATE_NAME:
+        raise InputError(f"core state: a name of 1..{MAX_STATE_NAME} characters, got {name!r}")
+    if len(state) > MAX_STATE_BYTES:
+        raise InputError(f"core state {name}: {len(state)} bytes, at most {MAX_STATE_BYTES}")
+    conn.execute("INSERT OR REPLACE INTO core_state (name, saved_at, state) VALUES (?, ?, ?)",
+                 (name, float(saved_at), bytes(state)))

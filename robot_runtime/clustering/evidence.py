@@ -23,16 +23,23 @@ the product of the value marginals. Scoring works on
 per slot. Counts decay past ``max_pairs`` per slot (pair tables and value marginals alike):
 memory and weights are fixed and the tables follow the robot's current light.
 
+The learned tables outlive a restart: :meth:`SlotEvidence.save` gives them as one versioned
+blob (the track memory is left out: track ids do not survive a restart) and
+:meth:`SlotEvidence.restore` checks one before taking it.
+
 Pure: numpy and the standard library.
 """
 
 from __future__ import annotations
 
+import io
+import zipfile
 from collections import OrderedDict
 
 import numpy as np
 
 from robot_runtime.clustering.similarity import AttributeSpace
+from tdsp_core.errors import InputError
 
 #: Confusion prior: the chance that a second view says one of the near values instead, and how
 #: much likelier than chance a far value is (``log 0.05``: a far clash costs 3 nats).
@@ -42,6 +49,15 @@ PRIOR_FAR_RATE = 0.05
 MAX_LLR = 3.0
 #: Recompute the matrix after this many new pairs.
 REFRESH_EVERY = 32
+#: Format of :meth:`SlotEvidence.save`'s blob; bump when the tables' meaning changes.
+STATE_VERSION = 1
+#: Largest blob :meth:`SlotEvidence.restore` reads [bytes] (the tables take ~0.1 MB).
+MAX_STATE_BYTES = 4 << 20
+
+
+class EvidenceStateError(InputError):
+    """A saved evidence blob that cannot be restored: corrupt, or of another version or slot
+    layout."""
 
 
 class SlotEvidence:
@@ -69,6 +85,8 @@ class SlotEvidence:
         self._latest: OrderedDict[object, np.ndarray] = OrderedDict()
         self._pending = 0
         self.pairs = {"same": 0, "different": 0}
+        #: Descriptions learned from (since start or restore): tells a saver what changed.
+        self.updates = 0
         self._weights = np.array([space.slot_weight(name) for name, *_ in self._blocks])
         self._ratios = self._build()
 
@@ -81,6 +99,7 @@ class SlotEvidence:
         description of each co-visible track (different people), then remembers it.
         """
         vector = np.asarray(encoded, dtype=np.float64)
+        self.updates += 1
         for k, (_, a, b, _) in enumerate(self._blocks):
             values = self._values[k]
             values += vector[a:b]
@@ -181,9 +200,75 @@ class SlotEvidence:
         self._ratios = self._build()
         self._pending = 0
 
+    # ------------------------------------------------------------------ persistence
+    def _layout(self) -> np.ndarray:
+        return np.array([f"{name}:{b - a}" for name, a, b, _ in self._blocks])
+
+    def save(self) -> bytes:
+        """The learned tables as one blob (compressed ``.npz``, no pickles): version, slot
+        layout, pair counts and per slot the same, different and value tables."""
+        arrays: dict[str, np.ndarray] = {
+            "version": np.array([STATE_VERSION]), "layout": self._layout(),
+            "pairs": np.array([self.pairs["same"], self.pairs["different"]]),
+        }
+        for k in range(len(self._blocks)):
+            arrays[f"same{k}"], arrays[f"diff{k}"] = self._same[k], self._diff[k]
+            arrays[f"values{k}"] = self._values[k]
+        out = io.BytesIO()
+        np.savez_compressed(out, **arrays)  # type: ignore[arg-type]
+        return out.getvalue()
+
+    def restore(self, blob: bytes) -> None:
+        """Take the tables of a :meth:`save` blob (all or nothing), rescaled to ``max_pairs``.
+
+        Raises:
+            EvidenceStateError: not such a blob, another version or slot layout, or tables of
+                the wrong shape, negative or not finite. The current tables are kept.
+        """
+        if len(blob) > MAX_STATE_BYTES:
+            raise EvidenceStateError(f"saved evidence: {len(blob)} bytes, at most "
+                                     f"{MAX_STATE_BYTES}")
+        try:
+            with np.load(io.BytesIO(blob), allow_pickle=False) as data:
+                arrays = {name: data[name] for name in data.files}
+        except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile) as error:
+            raise EvidenceStateError(f"saved evidence does not decode: {error}") from None
+        version = arrays.get("version")
+        if version is None or version.shape != (1,) or int(version[0]) != STATE_VERSION:
+            raise EvidenceStateError(f"saved evidence: version {version}, expected "
+                                     f"{STATE_VERSION}")
+        layout = arrays.get("layout")
+        if layout is None or layout.shape != self._layout().shape or np.any(
+                layout != self._layout()):
+            raise EvidenceStateError("saved evidence: another slot layout (vocabulary changed)")
+        tables = [[_checked_table(arrays, f"{kind}{k}", like) for k, like in enumerate(held)]
+                  for kind, held in (("same", self._same), ("diff", self._diff),
+                                     ("values", self._values))]
+        pairs = arrays.get("pairs")
+        if pairs is None or pairs.shape != (2,):
+            raise EvidenceStateError("saved evidence: pair counts missing")
+        self._same, self._diff, self._values = (
+            [self._bounded(table) for table in kind] for kind in tables)
+        self.pairs = {"same": int(pairs[0]), "different": int(pairs[1])}
+        self.refresh()
+
+    def _bounded(self, table: np.ndarray) -> np.ndarray:
+        total = table.sum()
+        return table * (self.max_pairs / total) if total > self.max_pairs else table
+
     def stats(self) -> dict[str, int]:
         return {"same_pairs": self.pairs["same"], "different_pairs": self.pairs["different"],
                 "tracks_remembered": len(self._latest)}
+
+
+def _checked_table(arrays: dict[str, np.ndarray], name: str, like: np.ndarray) -> np.ndarray:
+    """``arrays[name]`` as float64 when it has ``like``'s shape and holds finite counts >= 0."""
+    table = arrays.get(name)
+    if (table is None or table.shape != like.shape or not np.issubdtype(table.dtype, np.number)
+            or not np.all(np.isfinite(table)) or np.any(table < 0)):
+        raise EvidenceStateError(f"saved evidence: table {name} is missing, of the wrong shape, "
+                                 "negative or not finite")
+    return table.astype(np.float64)
 
 
 def _confusion_prior(near: np.ndarray, marginal: np.ndarray) -> np.ndarray:

@@ -46,6 +46,11 @@ class ClusteringConfig(Section):
     evidence_prior: float = Field(
         50.0, gt=0, le=1e6, description="Hybrid, learned evidence: pseudo-pairs of each prior"
     )
+    evidence_save_s: float = Field(
+        60.0, ge=1, le=86_400,
+        description="Hybrid, learned evidence: saved to the store at most this often (and at "
+        "shutdown), restored at start [s]",
+    )
     attribute_weight: float = Field(
         2.0, ge=0, le=10, description="Hybrid mode: weight of attribute agreement vs cosine"
     )

@@ -28,7 +28,8 @@ def build_detector(config: DaemonConfig) -> Detector:
 
 def build_identity(config: DaemonConfig, store: Store, status: DaemonStatus,
                    timebase: TimeBase | None = None) -> IdentityStage:
-    """Describer, embedder(s) and clustering engine (warmed up), state rebuilt from the store.
+    """Describer, embedder(s) and clustering engine (warmed up), state rebuilt from the store
+    (clusters, and the learned slot evidence of the last run).
 
     With ``pipeline.embedding = "visual"`` the ``[visual]`` crop embedder is built too (ve-sp).
     ``timebase`` stamps what is stored (the wall clock when None).
@@ -49,8 +50,10 @@ def build_identity(config: DaemonConfig, store: Store, status: DaemonStatus,
                            summary_debounce_s=config.summary.debounce_s, next_seq=store.next_seq)
     records = store.clusters()
     engine.load(records, {r.cluster_id: store.members(r.cluster_id) for r in records})
-    return IdentityStage(config.robot.id, config.pipeline, store, engine, describer, embedder,
-                         status, config.store.max_thumbnail_bytes, visual, timebase)
+    stage = IdentityStage(config.robot.id, config.pipeline, store, engine, describer, embedder,
+                          status, config.store.max_thumbnail_bytes, visual, timebase)
+    stage.restore_evidence()
+    return stage
 
 
 def query_socket_path(config: DaemonConfig) -> Path:

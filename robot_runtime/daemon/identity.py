@@ -21,6 +21,7 @@ import numpy as np
 
 from robot_runtime.clock import TimeBase
 from robot_runtime.clustering.engine import ClusterEngine
+from robot_runtime.clustering.evidence import EvidenceStateError
 from robot_runtime.config.pipeline import PipelineConfig
 from robot_runtime.daemon.status import DaemonStatus
 from robot_runtime.perception.keyframes import Crop
@@ -33,6 +34,9 @@ if TYPE_CHECKING:
     from robot_runtime.perception.visual import CropEmbedder
 
 logger = logging.getLogger(__name__)
+
+#: The learned slot evidence's name in the store's core state.
+EVIDENCE_STATE = "slot_evidence"
 
 
 def encode_thumbnail(image: np.ndarray, height_px: int, quality: int,
@@ -76,6 +80,7 @@ class IdentityStage:
         self._max_thumbnail = max_thumbnail_bytes
         self._visual = visual
         self.time = timebase or TimeBase(time.time, time.monotonic)
+        self._evidence_saved = (0, self.time.monotonic())  # (updates, monotonic time) saved
 
     def now(self) -> float:
         """The shared time now [s]; after a step of the shared clock, the store and the engine
@@ -136,11 +141,47 @@ class IdentityStage:
         self.persist(update.changed, update.merges)
         for cluster_id in self.store.take_evicted():
             self.engine.drop(cluster_id)
+        self.save_evidence()
 
     def persist(self, changed: Sequence[ClusterRecord], merges: Sequence[MergeRecord]) -> None:
         if changed or merges:
             self.store.commit(clusters=changed, merges=merges)
 
     def flush(self) -> None:
-        """Write every pending summary (before shutdown)."""
+        """Write every pending summary and the learned evidence (before shutdown)."""
         self.persist(self.engine.flush(self.now()), ())
+        self.save_evidence(force=True)
+
+    def save_evidence(self, force: bool = False) -> bool:
+        """Save the learned slot evidence when it changed, at most every
+        ``clustering.evidence_save_s`` (``force``: whenever it changed); True if saved."""
+        evidence = self.engine.evidence
+        if evidence is None or evidence.updates == self._evidence_saved[0]:
+            return False
+        now = self.time.monotonic()
+        if not force and now - self._evidence_saved[1] < self.engine.config.evidence_save_s:
+            return False
+        self.store.put_state(EVIDENCE_STATE, evidence.save())
+        self._evidence_saved = (evidence.updates, now)
+        return True
+
+    def restore_evidence(self) -> bool:
+        """At start: take the slot evidence the last run saved; True if restored.
+
+        A saved blob that is corrupt or of another version or slot layout is logged as an
+        error and ignored: the robot starts from the priors and relearns (the next save
+        replaces the blob).
+        """
+        evidence = self.engine.evidence
+        blob = self.store.saved_state(EVIDENCE_STATE) if evidence is not None else None
+        if evidence is None or blob is None:
+            return False
+        try:
+            evidence.restore(blob)
+        except EvidenceStateError as error:
+            logger.error("%s: %s; starting from the priors", self.store.path, error)
+            self._status.count("evidence_restore_failures")
+            return False
+        logger.info("slot evidence restored (%d same-track, %d co-visible pairs learned)",
+                    evidence.pairs["same"], evidence.pairs["different"])
+        return True
