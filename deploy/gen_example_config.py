@@ -19,9 +19,11 @@ from robot_runtime.config.toml_writer import toml_value
 #: Decimals of the floats shown (defaults such as 1/30 would print 17 digits).
 FLOAT_DIGITS = 6
 
-#: Values that differ from the defaults in the example (a typical serial-base robot).
+#: Values that differ from the defaults in the example (a typical serial-base robot that sees
+#: real people: the keypoint describer is right more often on them, docs/results.md issue 12).
 EXAMPLE_VALUES: dict[str, Any] = {
     "base.url": "serial:///dev/tdsp-base?baud=115200",
+    "describer.pose": "blazepose",
 }
 
 _SYMBOLS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}

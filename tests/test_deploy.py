@@ -119,6 +119,14 @@ def toml_keys(table: dict, prefix: str = "") -> set[str]:
     return keys
 
 
+def test_example_is_what_the_generator_writes() -> None:
+    done = subprocess.run([sys.executable, str(DEPLOY / "gen_example_config.py")],
+                          capture_output=True, text=True, check=True)
+    assert done.stdout == EXAMPLE.read_text(), (
+        "deploy/robot.example.toml drifted from the code: regenerate it with "
+        "`.venv/bin/python deploy/gen_example_config.py > deploy/robot.example.toml`")
+
+
 def test_example_documents_every_key() -> None:
     text = EXAMPLE.read_text()
     present = toml_keys(tomllib.loads(text))

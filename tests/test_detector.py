@@ -57,7 +57,7 @@ def test_finds_people_on_real_frames(detector640: OnnxDetector, frames) -> None:
         for d in detections:
             x1, y1, x2, y2 = d.box
             assert 0 <= x1 < x2 <= frame.shape[1] and 0 <= y1 < y2 <= frame.shape[0]
-            assert 0.25 <= d.score <= 1.0 and d.class_id in (0, 1)
+            assert detector640.score_threshold <= d.score <= 1.0 and d.class_id in (0, 1)
         assert [d.score for d in detections] == sorted((d.score for d in detections), reverse=True)
     # vtest.avi shows groups of pedestrians in every one of these frames
     assert min(counts) >= 3, counts

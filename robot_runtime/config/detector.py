@@ -29,7 +29,8 @@ class DetectorConfig(Section):
     )
     threads: int = Field(1, ge=1, le=16, description="onnxruntime intra-op threads")
     score_threshold: float = Field(
-        0.25, ge=0.0, le=1.0, description="Minimum class score kept before NMS"
+        0.2, ge=0.0, le=1.0, description="Minimum class score kept before NMS (0.2: chosen on "
+        "tuning seeds with `tdsp hil render-quality --score-threshold`, docs/results.md)"
     )
     nms_iou: float = Field(0.6, gt=0.0, le=1.0, description="IoU above which NMS suppresses")
     person_class_ids: tuple[int, ...] = Field(

@@ -102,7 +102,7 @@ class OnnxDetector:
         input_size: int = 640,
         *,
         threads: int = 1,
-        score_threshold: float = 0.25,
+        score_threshold: float = 0.2,
         nms_iou: float = 0.6,
         person_class_ids: Sequence[int] = (0, 1),
         max_detections: int = 100,
