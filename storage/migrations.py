@@ -128,6 +128,22 @@ MIGRATIONS: tuple[Migration, ...] = (
         "observations: the describer's confidence per stated slot",
         ("ALTER TABLE observations ADD COLUMN slot_confidence TEXT NOT NULL DEFAULT '{}'",),
     ),
+    Migration(
+        3,
+        "clusters: the explanations of the latest merges into each cluster",
+        ("ALTER TABLE clusters ADD COLUMN merge_notes TEXT NOT NULL DEFAULT '[]'",),
+    ),
+    Migration(
+        4,
+        "core_state: the clustering core's learned state, one blob per name",
+        (
+            """CREATE TABLE core_state (
+                name TEXT PRIMARY KEY,
+                saved_at REAL NOT NULL,
+                state BLOB NOT NULL
+            )""",
+        ),
+    ),
 )
 
 LATEST_VERSION = MIGRATIONS[-1].version
