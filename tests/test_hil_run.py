@@ -190,8 +190,9 @@ def _differences(a: Any, b: Any, path: str = "") -> list[str]:
 @pytest.mark.timeout(400)
 def test_same_seed_same_metrics(grid: GridResult, metrics: dict[str, Any], rerun: Path) -> None:
     """The two runs run at once but their processes import the working tree at different
-    moments: edits to the describer or renderer meanwhile (a shared checkout) make them differ (seen: upper garment types and so the wording
-    of a few descriptions, then CMC/mAP and bytes). The message names the observations."""
+    moments: edits to the describer or renderer meanwhile (a shared checkout) make them differ
+    (seen: upper garment types and so the wording of a few descriptions, then CMC/mAP and
+    bytes). The message names the observations."""
     again = json.loads((rerun / "metrics.json").read_text())
     first = grid.run_dirs[0]
     rows = [(first / "observations.jsonl").read_text().splitlines(),
