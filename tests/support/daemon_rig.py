@@ -163,11 +163,12 @@ class DaemonRig:
             time.sleep(0.5)
         raise AssertionError(f"{what}: not within {timeout_s} s; last stats {stats}\n{self.log()}")
 
-    def rss_bytes(self) -> int:
+    def rss_bytes(self, field: str = "VmRSS") -> int:
+        """The daemon's resident memory now (``VmHWM``: its peak so far) [bytes]."""
         assert self.process is not None
         with open(f"/proc/{self.process.pid}/status") as handle:
             for line in handle:
-                if line.startswith("VmRSS:"):
+                if line.startswith(f"{field}:"):
                     return int(line.split()[1]) * 1024
         return 0
 
