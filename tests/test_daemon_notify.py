@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from robot_runtime.daemon.memory import limit_malloc_arenas, release_free_memory
+from robot_runtime.daemon.memory import configure_malloc, release_free_memory
 from robot_runtime.daemon.notify import SystemdNotifier, watchdog_period_s
 
 
@@ -74,7 +74,7 @@ def test_memory_calls_work_on_glibc() -> None:
     if not os.path.exists("/lib/x86_64-linux-gnu/libc.so.6") and not os.path.exists(
             "/lib/aarch64-linux-gnu/libc.so.6"):
         pytest.skip("not a glibc system")
-    assert limit_malloc_arenas(8)
+    assert configure_malloc(8)
     blocks = [bytearray(1 << 16) for _ in range(2000)]  # 128 MiB on the heap, then freed
     del blocks
     assert release_free_memory()

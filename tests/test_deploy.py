@@ -14,6 +14,7 @@ from pydantic import BaseModel
 
 from robot_runtime.cli import main
 from robot_runtime.config import DaemonConfig, load_config
+from robot_runtime.daemon.memory import malloc_environment
 
 REPO = Path(__file__).resolve().parents[1]
 DEPLOY = REPO / "deploy"
@@ -84,6 +85,13 @@ def test_unit_has_the_required_settings() -> None:
     assert "check-config /etc/tdsp/robot.toml" in unit["ExecStartPre"][0]
     assert unit["ExecStart"][0].endswith("run --config /etc/tdsp/robot.toml")
     assert "TDSP_MODELS_DIR=/var/lib/tdsp/models" in unit["Environment"]
+
+
+def test_unit_sets_malloc_as_the_daemon_does() -> None:
+    environment = dict(pair.split("=", 1) for line in unit_directives(UNIT.read_text())
+                       ["Environment"] for pair in line.split())
+    for name, value in malloc_environment().items():
+        assert environment.get(name) == value, name
 
 
 def test_unit_directories_match_the_configuration_defaults() -> None:

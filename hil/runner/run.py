@@ -32,6 +32,7 @@ from hil.world.scenario import Scenario, load_scenario, with_overrides
 from hil.world.simulation import World
 from robot_runtime.config import DaemonConfig
 from robot_runtime.config.detector import DEFAULT_INPUT_SIZE, DEFAULT_MODEL
+from robot_runtime.daemon.memory import malloc_environment
 from tdsp_core.errors import ConfigError, LinkError
 
 logger = logging.getLogger(__name__)
@@ -170,7 +171,7 @@ def _start_daemon(request: RunRequest, scenario: Scenario, seed: int, rid: int, 
 
 def _spawn(data_dir: Path) -> subprocess.Popen[bytes]:
     """Start (or, after a kill fault, restart) the daemon of ``data_dir``; its log appends."""
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONHASHSEED": "0"}
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONHASHSEED": "0", **malloc_environment()}
     log = (data_dir / "daemon.log").open("ab")
     return subprocess.Popen([sys.executable, "-m", "robot_runtime.cli", "--log-level", "INFO",
                              "run", "--config", str(data_dir / "robot.toml")],

@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 
 from robot_runtime.clock import TimeBase, WallClock
 from robot_runtime.config import DaemonConfig
-from robot_runtime.daemon.memory import TRIM_PERIOD_S, limit_malloc_arenas, release_free_memory
+from robot_runtime.daemon.memory import TRIM_PERIOD_S, configure_malloc, release_free_memory
 from robot_runtime.daemon.notify import SystemdNotifier, watchdog_period_s
 from robot_runtime.daemon.perception import FramePerception
 from robot_runtime.daemon.status import DaemonStatus
@@ -112,7 +112,7 @@ class App:
         return steps
 
     def start(self) -> None:
-        limit_malloc_arenas()
+        configure_malloc()
         for name, start, stop in self.steps():
             logger.info("starting %s", name)
             start()

@@ -23,8 +23,14 @@ import logging
 
 logger = logging.getLogger(__name__)
 
-M_ARENA_MAX = -8  # mallopt() parameter number (glibc malloc.h)
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD, M_ARENA_MAX = -1, -3, -8  # mallopt() parameters (malloc.h)
 MALLOC_ARENAS = 2  # arenas: the main one and one shared by all other threads
+#: Blocks this large or larger are mapped on their own and unmapped when freed [bytes]: frames,
+#: crops, model inputs and outputs. Setting it also stops glibc raising it (up to 32 MiB) after
+#: each such free, which let those blocks pile up in the heap between trims.
+MMAP_THRESHOLD = 256 * 1024
+#: Free memory at the top of a heap beyond this is returned at once [bytes].
+TRIM_THRESHOLD = 1024 * 1024
 TRIM_PERIOD_S = 60.0  # the running daemon returns freed heap to the system this often [s]
 
 
@@ -42,11 +48,22 @@ def _libc() -> ctypes.CDLL | None:
 _LIBC = _libc()
 
 
-def limit_malloc_arenas(arenas: int = MALLOC_ARENAS) -> bool:
-    """Cap glibc's malloc arenas (call before starting threads); False if not glibc."""
+def configure_malloc(arenas: int = MALLOC_ARENAS, mmap_threshold: int = MMAP_THRESHOLD,
+                     trim_threshold: int = TRIM_THRESHOLD) -> bool:
+    """Cap glibc's malloc arenas and fix its mmap and trim thresholds (call before starting
+    threads; the service and the HIL also set ``MALLOC_ARENA_MAX`` etc. in the environment, which
+    counts from the process's first allocation); False if not glibc."""
     if _LIBC is None:
         return False
-    return bool(_LIBC.mallopt(ctypes.c_int(M_ARENA_MAX), ctypes.c_int(arenas)))
+    return all(bool(_LIBC.mallopt(ctypes.c_int(parameter), ctypes.c_int(value)))
+               for parameter, value in ((M_ARENA_MAX, arenas), (M_MMAP_THRESHOLD, mmap_threshold),
+                                        (M_TRIM_THRESHOLD, trim_threshold)))
+
+
+def malloc_environment() -> dict[str, str]:
+    """The same settings as environment variables (glibc reads them at process start)."""
+    return {"MALLOC_ARENA_MAX": str(MALLOC_ARENAS), "MALLOC_MMAP_THRESHOLD_": str(MMAP_THRESHOLD),
+            "MALLOC_TRIM_THRESHOLD_": str(TRIM_THRESHOLD)}
 
 
 def release_free_memory() -> bool:
