@@ -2,8 +2,8 @@
 
 Runs any ultralytics YOLOv8/YOLO11 detection export (``[1, 4+nc, N]`` output; float32 or
 float16 input, read from the session). A static export whose input shape differs from the one
-an image needs is re-shaped in memory
-(:func:`robot_runtime.perception.yolo_graph.with_input_shape`).
+an image needs is re-shaped (:func:`robot_runtime.perception.yolo_graph.with_input_shape`), once:
+the model of each shape is kept as a file (:mod:`robot_runtime.perception.derived_models`).
 The math (letterbox geometry, decode, NMS) lives in the pure :mod:`robot_runtime.perception.yolo`.
 """
 
@@ -13,19 +13,22 @@ import logging
 from collections import OrderedDict
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
-import onnx
 import onnxruntime as ort
 
 from robot_runtime.config.detector import DetectorConfig
 from robot_runtime.perception import yolo
+from robot_runtime.perception.derived_models import derived_model
 from robot_runtime.perception.models import resolve_detector_model
 from robot_runtime.perception.sessions import cpu_session
-from robot_runtime.perception.yolo_graph import static_input_shape, with_input_shape
 from tdsp_core.errors import InputError, ModelError
 from tdsp_core.types import Detection
+
+if TYPE_CHECKING:  # onnx is imported only when a model is re-shaped
+    import onnx
 
 logger = logging.getLogger(__name__)
 
@@ -41,6 +44,10 @@ def load_detection_model(path: Path, shape: tuple[int, int]) -> onnx.ModelProto:
         ModelError: unreadable file, not a single ``(1, 3, H, W)`` image input, or a static
             model whose head cannot be re-shaped.
     """
+    import onnx
+
+    from robot_runtime.perception.yolo_graph import static_input_shape, with_input_shape
+
     try:
         model = onnx.load(str(path))
     except Exception as error:  # onnx raises protobuf DecodeError, OSError, ValueError ...
@@ -167,8 +174,9 @@ class OnnxDetector:
         if session is not None:
             self._sessions.move_to_end(shape)
             return session
-        session = _Session(cpu_session(load_detection_model(self.model_path, shape),
-                                       self._threads), self.model_path)
+        model = derived_model(self.model_path, f"{shape[0]}x{shape[1]}",
+                              lambda path: load_detection_model(path, shape))
+        session = _Session(cpu_session(model, self._threads), self.model_path)
         self._sessions[shape] = session
         while len(self._sessions) > MAX_SESSIONS:
             self._sessions.popitem(last=False)

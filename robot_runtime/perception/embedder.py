@@ -5,6 +5,11 @@ sentence vectors are sentence-transformers' recipe: mean over the real (unmasked
 normalization. Tokenization is the original model's ``tokenizer.json`` (``tokenizers``): lower
 casing, WordPiece, ``[CLS] ... [SEP]``, truncated to ``max_tokens`` and padded to the longest
 sentence of each batch. Sentences are batched by length so little padding is computed.
+
+The packaged model's weights stay int8 in memory (65 MiB less resident than onnxruntime's
+float32 folding; sentence vectors within cosine 0.999 of its;
+:mod:`robot_runtime.perception.dequant_graph`), through a derived file built once
+(:mod:`robot_runtime.perception.derived_models`).
 """
 
 from __future__ import annotations
@@ -12,18 +17,24 @@ from __future__ import annotations
 import logging
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from tokenizers import Tokenizer
 
 from robot_runtime.config.embedder import EmbedderConfig
+from robot_runtime.perception.derived_models import derived_model
 from robot_runtime.perception.models import packaged_model
 from robot_runtime.perception.sessions import cpu_session
 from tdsp_core.errors import InputError, ModelError
 
+if TYPE_CHECKING:  # onnx is imported only when the derived model is built
+    import onnx
+
 logger = logging.getLogger(__name__)
 
 DIM = 384
+INT8_WEIGHTS_TAG = "int8-weights-acc4"  # names the derived file: change it with the recipe
 _INPUTS = ("input_ids", "attention_mask", "token_type_ids")
 
 
@@ -37,6 +48,26 @@ def load_tokenizer(path: Path, max_tokens: int) -> Tokenizer:
     pad_id = tokenizer.token_to_id("[PAD]")
     tokenizer.enable_padding(pad_id=0 if pad_id is None else pad_id, pad_token="[PAD]")
     return tokenizer
+
+
+def int8_weights_model(path: Path) -> onnx.ModelProto:
+    """The model at ``path`` with its int8 embedding tables gathered before dequantizing and
+    its int8 matrices multiplied by ``MatMulNBits``.
+
+    Raises:
+        ModelError: not a readable ONNX file.
+    """
+    import onnx
+
+    from robot_runtime.perception.dequant_graph import gather_before_dequantize, matmuls_to_nbits
+
+    try:
+        model = onnx.load(str(path))
+    except Exception as error:  # onnx raises protobuf DecodeError, OSError, ValueError ...
+        raise ModelError(f"{path}: not a readable ONNX model: {error}") from None
+    gather_before_dequantize(model)
+    matmuls_to_nbits(model)
+    return model
 
 
 class MiniLmEmbedder:
@@ -71,7 +102,9 @@ class MiniLmEmbedder:
             "minilm-tokenizer")
         self.batch_size = batch_size
         self._tokenizer = load_tokenizer(tokenizer_path, max_tokens)
-        self._session = cpu_session(self.model_path, threads)
+        model = self.model_path if model_path else derived_model(
+            self.model_path, INT8_WEIGHTS_TAG, int8_weights_model)
+        self._session = cpu_session(model, threads)
         names = [i.name for i in self._session.get_inputs()]
         missing = [n for n in ("input_ids", "attention_mask") if n not in names]
         if missing:
