@@ -15,6 +15,7 @@ from robot_runtime.perception.dequant_graph import gather_before_dequantize, mat
 from robot_runtime.perception.derived_models import MAX_FILES, derived_model, derived_path
 from robot_runtime.perception.embedder import MiniLmEmbedder
 from robot_runtime.perception.models import packaged_model
+from tdsp_core.errors import ModelError
 
 ROWS, WIDTH = 50, 8
 
@@ -101,23 +102,36 @@ def test_the_packaged_minilm_embeds_as_before() -> None:
 def test_a_derived_model_is_built_once_and_follows_its_source(tmp_path: Path) -> None:
     source = tmp_path / "table.onnx"
     onnx.save(table_model([ROWS, 1]), str(source))
-    builds: list[Path] = []
+    builds = tmp_path / "builds"  # a file: the build runs in a child process
 
     def build(path: Path) -> onnx.ModelProto:
-        builds.append(path)
+        with builds.open("a") as log:
+            log.write(f"{os.getpid()}\n")
         model = onnx.load(str(path))
         gather_before_dequantize(model)
         return model
 
     first = derived_model(source, "t", build, tmp_path / "derived")
     assert first == derived_model(source, "t", build, tmp_path / "derived")
-    assert builds == [source]
+    assert builds.read_text().split() != [str(os.getpid())]  # one build, not in this process
+    assert len(builds.read_text().split()) == 1
     assert isinstance(first, Path) and first.is_file()
     assert not [p for p in first.parent.iterdir() if p.suffix == ".tmp"]
     onnx.save(table_model([]), str(source))  # a new source: a new file
     assert derived_path(source, "t", tmp_path / "derived") != first
     derived_model(source, "t", build, tmp_path / "derived")
-    assert len(builds) == 2
+    assert len(builds.read_text().split()) == 2
+
+
+def test_a_failing_build_raises_its_own_error(tmp_path: Path) -> None:
+    source = tmp_path / "table.onnx"
+    source.write_bytes(b"not onnx")
+
+    def build(path: Path) -> onnx.ModelProto:
+        raise ModelError(f"{path}: not a readable ONNX model")
+
+    with pytest.raises(ModelError, match="not a readable ONNX model"):
+        derived_model(source, "t", build, tmp_path / "derived")
 
 
 def test_an_unwritable_directory_gives_the_model_itself(tmp_path: Path) -> None:

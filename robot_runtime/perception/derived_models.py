@@ -6,12 +6,15 @@ the int8 MiniLM: 22 MiB more), and building one needs ``onnx``, whose import alo
 (with protobuf and ml_dtypes) for the life of the process. A daemon that finds its derived files
 never imports ``onnx``. Files are named by the source's SHA-256, so a changed source gets a new
 file; they are written to a temporary name and renamed, so daemons sharing a models directory
-(the HIL) never read half a file. The directory keeps the :data:`MAX_FILES` last used.
+(the HIL) never read half a file. They are built in a forked child process, so the daemon's own
+RSS never holds ``onnx`` or the build's temporaries. The directory keeps the :data:`MAX_FILES`
+last used.
 """
 
 from __future__ import annotations
 
 import logging
+import multiprocessing
 import os
 import tempfile
 from collections.abc import Callable
@@ -57,12 +60,33 @@ def derived_model(source: Path, tag: str,
         except OSError:
             pass
         return path
-    model = build(source)
+    if _built_in_child(build, source, path):
+        return path
+    model = build(source)  # here: no fork, or the child failed (the error is raised here)
     try:
         return _save(model, path)
     except OSError as error:
         logger.warning("cannot save %s (%s): loading it from memory", path, error)
         return model
+
+
+def _built_in_child(build: Callable[[Path], onnx.ModelProto], source: Path, path: Path) -> bool:
+    """Build and save in a forked child, so that this process never imports ``onnx`` nor holds
+    the build's temporaries (the peak of a daemon's first start); False if that failed."""
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return False
+    child = multiprocessing.get_context("fork").Process(
+        target=_build_and_save, args=(build, source, path), name="tdsp-derive-model")
+    child.start()
+    child.join()
+    return child.exitcode == 0 and path.is_file()
+
+
+def _build_and_save(build: Callable[[Path], onnx.ModelProto], source: Path, path: Path) -> None:
+    try:
+        _save(build(source), path)
+    except Exception:  # noqa: BLE001 - the parent retries in process and raises the real error
+        os._exit(1)
 
 
 def _save(model: onnx.ModelProto, path: Path) -> Path:
