@@ -12,10 +12,11 @@ weight (one scale per output column) into onnxruntime's ``MatMulNBits`` at 8 bit
 the weight as bytes: the remaining 10.6 M parameters take 10 MiB instead of 40 MiB.
 
 ``MatMulNBits`` computes at :data:`NBITS_ACCURACY` 4: the activations are quantized to int8 in
-blocks of 128 along K and multiplied in integers, as fast as the float32 model (11.6 vs 13.2 ms
-CPU per sentence). Over 1,000 describer-like sentences the embeddings keep a cosine of at least
-0.99896 to the float32-folded model's (mean 0.99928; the empty text, ``[CLS] [SEP]``, 0.9954;
-the embedder's parity bound is 0.99).
+blocks of 128 along K and multiplied in integers: one sentence as fast as with the float32
+weights (9.2 vs 9.6 ms CPU), a batch of 16 slower (8.4 vs 6.1 ms CPU per sentence; the daemon
+embeds one sentence at a time). Over 1,000 describer-like sentences the embeddings keep a
+cosine of at least 0.99896 to the float32-folded model's (mean 0.99928; the empty text,
+``[CLS] [SEP]``, 0.9954; the embedder's parity bound is 0.99).
 Level 1 (float32 arithmetic, equal to 2e-7) dequantizes every weight at every inference into
 buffers mapped afresh each time: 8 -> 26-59 ms CPU per sentence, too slow for the identity thread
 (docs/results.md, "Daemon memory").
