@@ -83,7 +83,7 @@ class _Stream:
 
 
 @pytest.mark.slow
-def test_million_observations_keep_size_and_memory_flat(tmp_path: Path) -> None:
+def test_a_long_stream_keeps_size_and_memory_flat(tmp_path: Path) -> None:
     path = tmp_path / "soak.sqlite"
     stream = _Stream()
     store = Store.open(path, CONFIG, "r1", clock=lambda: stream.now)
