@@ -130,7 +130,7 @@ def run_hil(request: RunRequest) -> RunResult:
             started = time.perf_counter()
             server.serve()
             wall = time.perf_counter() - started
-            _wait(processes)
+            _wait(processes, server)
         finally:
             for process in processes.values():
                 if process.poll() is None:
@@ -178,14 +178,21 @@ def _spawn(data_dir: Path) -> subprocess.Popen[bytes]:
                             stdout=log, stderr=log, env=env)
 
 
-def _wait(processes: dict[int, subprocess.Popen[bytes]]) -> None:
-    deadline = time.monotonic() + STOP_TIMEOUT_S
+def _wait(processes: dict[int, subprocess.Popen[bytes]], server: WorldServer) -> None:
+    """Let the daemons stop on their own (the world keeps answering them), then SIGTERM the
+    ones left, then SIGKILL: a daemon that does not stop is reported by its exit status."""
+    server.serve_stopping(lambda: any(p.poll() is None for p in processes.values()),
+                          STOP_TIMEOUT_S)
     for process in processes.values():
-        try:
-            process.wait(timeout=max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
+        if process.poll() is None:
+            logger.warning("daemon pid %d did not stop in %.0f s: SIGTERM", process.pid,
+                           STOP_TIMEOUT_S)
             process.terminate()
-            process.wait(timeout=10)
+            try:
+                process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
 
 
 def _rss(pid: int) -> int:

@@ -80,6 +80,7 @@ class WorldServer:
         self.period_s = 1.0 / self.spec.fps
         self.substeps = max(1, round(self.period_s / scenario.dt_s))
         self.duration_s = duration_s
+        self.over = False  # the duration is reached: radio sends are acknowledged, not sent
         self.renderer = Renderer(self.spec, world.venue, world.obstacles, world.seed)
         comm = scenario.communication
         self.radio = Radio(
@@ -142,9 +143,18 @@ class WorldServer:
                 raise LinkError("every robot disconnected")
             self.stats.wait_s += time.perf_counter() - wait_start
             self._run_round()
+        self.over = True
         for links in self.robots.values():
             if links.camera is not None:
                 self._reply(links.camera, {"op": "end"})
+
+    def serve_stopping(self, running: Callable[[], bool], timeout_s: float) -> None:
+        """After :meth:`serve`: go on acknowledging radio sends (without sending them: the world
+        has stopped) and serving the bases while ``running()`` and for at most ``timeout_s``, so
+        daemons that are stopping do not wait for an acknowledgement that never comes."""
+        deadline = time.monotonic() + timeout_s
+        while running() and time.monotonic() < deadline:
+            self._pump(LOOP_TICK_S)
 
     def _connected(self, links: RobotLinks) -> bool:
         """Camera and firmware up, and the radio link too unless the scenario has no radio
@@ -199,7 +209,7 @@ class WorldServer:
                     links.first_request_at = time.monotonic()
             elif kind == "radio" and message.get("op") == "send":
                 payload = message.get("p")
-                if isinstance(payload, bytes):
+                if isinstance(payload, bytes) and not self.over:
                     self.radio.send(data, str(message.get("ch")), payload)
                 self._reply(conn, {"op": "ack"})
 
