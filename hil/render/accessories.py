@@ -8,24 +8,14 @@ from __future__ import annotations
 
 from typing import Any
 
+from hil.render.brush_primitives import BrushPrimitives
 
-class AccessoryDetails:
+
+class AccessoryDetails(BrushPrimitives):
     """Backpack, handbag and hat on top of the base figure (mixin of the figure brush)."""
 
     pose: Any
     extra: tuple[float, float, float, float]
-
-    def _limb(self, a: tuple[float, float, float], b: tuple[float, float, float],
-              thickness_m: float, colour: tuple[float, ...]) -> None:
-        raise NotImplementedError
-
-    def _slices(self, levels: list[tuple[float, float, float]], centre: float = 0.0,
-                colour: tuple[float, ...] | None = None) -> None:
-        raise NotImplementedError
-
-    def _ellipse(self, centre_x: float, z: float, half_w: float, half_h: float,
-                 colour: tuple[float, ...]) -> None:
-        raise NotImplementedError
 
     def _backpack(self) -> None:
         pose, h, lift = self.pose, self.pose.h, self.pose.lift

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import cv2
 import numpy as np
 
+from hil.render.brush_primitives import BrushPrimitives
 from robot_runtime.perception.colors import rgb_to_lab
 
 if TYPE_CHECKING:
@@ -54,7 +55,7 @@ def belt_for(upper: tuple[int, int, int], lower: tuple[int, int, int]) -> tuple[
     return max(BELTS, key=lambda rgb: min(_rgb_distance(rgb, upper), _rgb_distance(rgb, lower)))
 
 
-class GarmentDetails:
+class GarmentDetails(BrushPrimitives):
     """Garment-specific drawing on top of the base figure (mixin of the figure brush)."""
 
     canvas: np.ndarray
@@ -64,17 +65,6 @@ class GarmentDetails:
     a: Appearance
     upper: tuple[float, float, float, float]
     lower: tuple[float, float, float, float]
-
-    def _pt(self, point: tuple[float, float, float]) -> tuple[int, int]:
-        raise NotImplementedError
-
-    def _limb(self, a: tuple[float, float, float], b: tuple[float, float, float],
-              thickness_m: float, colour: tuple[float, ...]) -> None:
-        raise NotImplementedError
-
-    def _slices(self, levels: list[tuple[float, float, float]], centre: float = 0.0,
-                colour: tuple[float, ...] | None = None) -> None:
-        raise NotImplementedError
 
     def _denim_fade(self, hip: tuple[float, float, float], knee: tuple[float, float, float],
                     ankle: tuple[float, float, float]) -> None:

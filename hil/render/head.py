@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from hil.render.brush_primitives import BrushPrimitives
 from hil.render.garments import bgr as _bgr
 from hil.world.state import Appearance
 
@@ -31,7 +32,7 @@ def _mix(a: tuple[float, ...], b: tuple[float, ...], share: float) -> tuple[floa
     return tuple((1 - share) * x + share * y for x, y in zip(a[:3], b[:3], strict=True)) + (255.0,)
 
 
-class HeadDetails:
+class HeadDetails(BrushPrimitives):
     """Neck, head, hair and face on top of the base figure (mixin of the figure brush)."""
 
     canvas: np.ndarray
@@ -43,18 +44,6 @@ class HeadDetails:
     hair: tuple[float, float, float, float]
     extra: tuple[float, float, float, float]
     long_hair: bool
-
-    def _tapered(self, joints: list[tuple[float, float, float]], widths: list[float],
-                 colour: tuple[float, ...], rim: float = 0.75) -> None:
-        raise NotImplementedError
-
-    def _slices(self, levels: list[tuple[float, float, float]], centre: float = 0.0,
-                colour: tuple[float, ...] | None = None) -> None:
-        raise NotImplementedError
-
-    def _ellipse(self, centre_x: float, z: float, half_w: float, half_h: float,
-                 colour: tuple[float, ...]) -> None:
-        raise NotImplementedError
 
     def _head(self) -> None:
         pose, h, lift = self.pose, self.pose.h, self.pose.lift
