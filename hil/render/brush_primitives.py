@@ -1,6 +1,6 @@
 """The drawing primitives that the figure brush (:class:`hil.render.figure._Brush`) gives the
 mixins which paint details on its figure (garments, head, accessories): declared once here,
-implemented by the brush. Behaviour unchanged: rendered frames are byte-identical."""
+implemented by the brush."""
 
 from __future__ import annotations
 
