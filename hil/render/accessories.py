@@ -6,15 +6,12 @@ with the brush's primitives on the brush's canvas.
 
 from __future__ import annotations
 
-from typing import Any
-
 from hil.render.brush_primitives import BrushPrimitives
 
 
 class AccessoryDetails(BrushPrimitives):
     """Backpack, handbag and hat on top of the base figure (mixin of the figure brush)."""
 
-    pose: Any
     extra: tuple[float, float, float, float]
 
     def _backpack(self) -> None:

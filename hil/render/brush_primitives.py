@@ -4,10 +4,22 @@ implemented by the brush."""
 
 from __future__ import annotations
 
+from typing import Any
+
+import numpy as np
+
+from hil.world.state import Appearance
+
 Point3 = tuple[float, float, float]
 
 
 class BrushPrimitives:
+    canvas: np.ndarray
+    pose: Any
+    scale: float
+    light: float
+    a: Appearance
+
     def _pt(self, point: Point3) -> tuple[int, int]:
         raise NotImplementedError
 

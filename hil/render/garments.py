@@ -19,16 +19,12 @@ the brush's primitives on the brush's canvas.
 from __future__ import annotations
 
 import functools
-from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
 
 from hil.render.brush_primitives import BrushPrimitives
 from robot_runtime.perception.colors import rgb_to_lab
-
-if TYPE_CHECKING:
-    from hil.world.state import Appearance
 
 SHIFT = 4  # cv2 fractional bits, as hil.render.figure
 AA = cv2.LINE_AA
@@ -58,11 +54,6 @@ def belt_for(upper: tuple[int, int, int], lower: tuple[int, int, int]) -> tuple[
 class GarmentDetails(BrushPrimitives):
     """Garment-specific drawing on top of the base figure (mixin of the figure brush)."""
 
-    canvas: np.ndarray
-    pose: Any
-    scale: float
-    light: float
-    a: Appearance
     upper: tuple[float, float, float, float]
     lower: tuple[float, float, float, float]
 

@@ -12,13 +12,8 @@ size.
 
 from __future__ import annotations
 
-from typing import Any
-
-import numpy as np
-
 from hil.render.brush_primitives import BrushPrimitives
 from hil.render.garments import bgr as _bgr
-from hil.world.state import Appearance
 
 #: Scale below which a figure (under ~70 px tall) gets no rims, ears or facial features, and
 #: plain round-capped limbs: they would be under a pixel [px/m].
@@ -35,11 +30,6 @@ def _mix(a: tuple[float, ...], b: tuple[float, ...], share: float) -> tuple[floa
 class HeadDetails(BrushPrimitives):
     """Neck, head, hair and face on top of the base figure (mixin of the figure brush)."""
 
-    canvas: np.ndarray
-    pose: Any
-    scale: float
-    light: float
-    a: Appearance
     skin: tuple[float, float, float, float]
     hair: tuple[float, float, float, float]
     extra: tuple[float, float, float, float]
