@@ -31,6 +31,7 @@ def apply_merge(
     conn: sqlite3.Connection,
     merge: MergeRecord,
     note_origin: Callable[[sqlite3.Connection, str, int], None],
+    fold_clusters: bool = True,
 ) -> bool:
     """Record ``merge`` and fold the absorbed cluster into the survivor; False if already held.
 
@@ -38,6 +39,7 @@ def apply_merge(
         conn: the writer connection, inside a transaction.
         merge: the record (``absorbed`` -> ``into``).
         note_origin: updates the version vector for ``(origin, seq)``.
+        fold_clusters: False: only record it (a peer's merge this robot's clustering refused).
     """
     held = conn.execute(
         "SELECT 1 FROM merges WHERE origin = ? AND seq = ?", (merge.origin, merge.seq)
@@ -49,6 +51,8 @@ def apply_merge(
         (merge.origin, int(merge.seq), merge.absorbed, merge.into, float(merge.t)),
     )
     note_origin(conn, merge.origin, int(merge.seq))
+    if not fold_clusters:
+        return True
     absorbed_root = resolve_in(conn, merge.absorbed)
     into_root = resolve_in(conn, merge.into)
     if absorbed_root == into_root:

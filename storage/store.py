@@ -297,8 +297,13 @@ class Store(StoreReader):
         observations: Sequence[tuple[Observation, str]] = (),
         clusters: Sequence[ClusterRecord] = (),
         merges: Sequence[MergeRecord] = (),
+        kept_apart: Sequence[MergeRecord] = (),
     ) -> None:
         """One clustering step in one transaction: observations, then merges, then records.
+
+        ``kept_apart``: peers' merge records the clustering refused; they are held (the version
+        vector advances and they are passed on to other peers, who judge them for themselves)
+        but fold nothing here.
 
         In this order the clustering core's cluster records (with its member counts, summaries
         and votes after the merges) have the last word over the store's own bookkeeping, and a
@@ -308,18 +313,20 @@ class Store(StoreReader):
         dtype, max_thumb = self._limits.embedding_dtype, self._limits.max_thumbnail_bytes
         rows = [writes.observation_row(obs, cid, dtype, max_thumb) for obs, cid in observations]
         cluster_rows = [writes.cluster_row(record, dtype) for record in clusters]
-        for merge in merges:
+        for merge in (*merges, *kept_apart):
             if merge.absorbed == merge.into:
                 raise InputError(
                     f"merge {merge.origin}:{merge.seq}: a cluster cannot absorb itself"
                 )
-        if not (rows or cluster_rows or merges):
+        if not (rows or cluster_rows or merges or kept_apart):
             return
 
         def body(conn: sqlite3.Connection) -> None:
             writes.insert_observations(conn, rows, self._note_origin)
             for merge in merges:
                 apply_merge(conn, merge, self._note_origin)
+            for merge in kept_apart:
+                apply_merge(conn, merge, self._note_origin, fold_clusters=False)
             for row in cluster_rows:
                 if not writes.upsert_cluster(conn, row):
                     logger.debug("cluster record %s ignored: it was merged away", row[0])

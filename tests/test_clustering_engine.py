@@ -138,6 +138,39 @@ def test_merge_remote_keeps_a_different_person_apart() -> None:
     assert result.created and result.cluster_id == "r2:c1" and len(mine) == 2
 
 
+def test_a_peers_co_visible_tracks_stay_apart_though_they_arrive_as_two_clusters() -> None:
+    # the peer saw two people in one frame and kept them apart; here both look like one person
+    mine, peer = engine(robot="r1"), engine(robot="r2")
+    first = [observation(1, GREEN, track_id=5, origin="r2", frame=40)]
+    second = [observation(2, GREEN, track_id=6, origin="r2", frame=40)]
+    a = mine.merge_remote(peer.assign(first[0], frozenset({6})).changed[-1], first, now=5.0)
+    b = mine.merge_remote(peer.assign(second[0], frozenset({5})).changed[-1], second, now=5.0)
+    assert a.cluster_id != b.cluster_id and len(mine) == 2
+    assert mine.consolidate(100.0).merges == ()  # the link holds in consolidation too
+    # the same two clusters without the shared frame here are one person
+    other, peer = engine(robot="r1"), engine(robot="r2")
+    apart = [observation(3, GREEN, track_id=6, origin="r2", frame=90)]
+    other.merge_remote(peer.assign(first[0], frozenset({6})).changed[-1], first, now=5.0)
+    joined = other.merge_remote(peer.assign(apart[0], frozenset({5})).changed[-1], apart,
+                                now=5.0)
+    assert joined.reason == "matched" and len(other) == 1
+
+
+def test_a_peers_cluster_between_two_look_alikes_stays_on_its_own_under_a_margin() -> None:
+    near = PA(presentation="woman", upper_type="t-shirt", upper_color="green", lower_type="jeans",
+              lower_color="blue", hair_length="long")
+
+    def fold(margin: float) -> str:
+        mine, peer = engine(robot="r1", remote_margin=margin), engine(robot="r2")
+        mine.assign(observation(1, GREEN, track_id=1, frame=1), frozenset({2}))
+        mine.assign(observation(2, near, track_id=2, frame=1), frozenset({1}))
+        members = [observation(1, GREEN, track_id=5, origin="r2", frame=7)]
+        return mine.merge_remote(peer.assign(members[0]).changed[-1], members, now=5.0).reason
+
+    assert fold(0.0) == "matched"  # the best of two near-equal candidates takes it
+    assert fold(5.0) == "new"  # no clear lead: kept as its own cluster
+
+
 @pytest.mark.parametrize("peer_robot", ["r0", "r2"])  # remote id smaller / larger than ours
 def test_merge_remote_into_a_full_engine(peer_robot: str) -> None:
     mine, peer = engine(robot="r1", max_clusters=2), engine(robot=peer_robot)
@@ -206,6 +239,27 @@ def test_apply_merge_of_a_peer() -> None:
     assert e.resolve("r1:c3") == "r0:c7" and e.record("r0:c7").member_count == 1  # type: ignore[union-attr]
     later = e.assign(observation(4, GREEN, track_id=3, t=10.0))
     assert later.cluster_id == "r0:c7" and later.reason == "track"
+
+
+def test_a_peers_merge_that_local_evidence_refutes_is_kept_apart() -> None:
+    from tdsp_core.types import MergeRecord
+
+    e = engine("hybrid", hybrid_threshold=5.0)  # every observation its own cluster
+    e.assign(observation(1, GREEN, track_id=1, frame=3), frozenset({2}))
+    e.assign(observation(2, GREEN, track_id=2, frame=3), frozenset({1}))  # seen together
+    e.assign(observation(3, RED, track_id=3, frame=9))
+    e.assign(observation(4, GREEN, track_id=4, frame=20))
+    linked = MergeRecord("r1:c2", "r1:c1", 5.0, "r9", 1)
+    assert e.apply_merge(linked, now=5.0) == Update(kept_apart=(linked,)) and len(e) == 4
+    unlike = MergeRecord("r1:c3", "r1:c4", 5.0, "r9", 2)  # a red top and a green one
+    assert e.apply_merge(unlike, now=5.0).kept_apart == (unlike,)
+    alike = e.apply_merge(MergeRecord("r1:c4", "r1:c1", 5.0, "r9", 3), now=5.0)
+    assert alike.kept_apart == () and [r.cluster_id for r in alike.changed] == ["r1:c1"]
+    assert len(e) == 3
+    trusting = engine("hybrid", hybrid_threshold=5.0, peer_merge_threshold=-1000)
+    trusting.assign(observation(3, RED, track_id=3, frame=9))
+    trusting.assign(observation(4, GREEN, track_id=4, frame=20))
+    assert trusting.apply_merge(MergeRecord("r1:c1", "r1:c2", 5.0, "r9", 2), now=5.0).changed
 
 
 def test_a_duplicate_observation_changes_nothing_and_names_its_cluster() -> None:

@@ -236,3 +236,23 @@ def test_markdown_table_has_one_row_per_cell(tmp_path: Path) -> None:
     assert [row[:2] for row in rows] == [["smoke", "td-sp"], ["smoke", "paper"]]
     assert all(len(row) == len(header) for row in rows)
     assert rows[1][header.index("purity")] == "0.2 ± 0.17"  # 0.1, 0.1, 0.4
+
+
+def test_a_run_records_the_commit_that_made_it(tmp_path: Path) -> None:
+    import subprocess
+
+    from hil.runner.provenance import code_version
+
+    assert code_version(tmp_path) == "unknown"  # not a checkout
+    git = ["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run([*git, "init", "-q"], check=True)
+    (tmp_path / "f.txt").write_text("a")
+    subprocess.run([*git, "add", "f.txt"], check=True)
+    subprocess.run([*git, "commit", "-q", "-m", "one"], check=True)
+    head = subprocess.run([*git, "rev-parse", "--short=12", "HEAD"], check=True,
+                          capture_output=True, text=True).stdout.strip()
+    assert code_version(tmp_path) == head
+    (tmp_path / "untracked.txt").write_text("b")  # untracked files do not make it dirty
+    assert code_version(tmp_path) == head
+    (tmp_path / "f.txt").write_text("changed")
+    assert code_version(tmp_path) == f"{head}+dirty"

@@ -280,6 +280,22 @@ def test_commit_applies_merges_before_the_cores_records(store: Store) -> None:
     assert len(store.members("r1:b")) == 3
 
 
+def test_a_merge_kept_apart_is_held_and_passed_on_but_folds_nothing(store: Store) -> None:
+    rng = np.random.default_rng(0)
+    for cid in ("r1:a", "r1:b"):
+        store.add_observation(make_observation(store.next_seq(), rng=rng), cid)
+    refused = MergeRecord("r1:b", "r1:a", 3.0, "r9", 4)
+    store.commit(kept_apart=[refused])
+    assert sorted(c.cluster_id for c in store.clusters()) == ["r1:a", "r1:b"]
+    assert store.get_cluster("r1:b").cluster_id == "r1:b"  # type: ignore[union-attr]
+    assert store.version_vector()["r9"] == 4  # held: not asked for again
+    assert store.merges_after({}, 10) == [refused]  # and offered to other peers
+    store.commit(merges=[refused])  # the same record later: already held, still not applied
+    assert len(store.clusters()) == 2
+    with pytest.raises(InputError):
+        store.commit(kept_apart=[MergeRecord("r1:a", "r1:a", 3.0, "r9", 5)])
+
+
 def test_pending_migrations_are_applied_at_open_in_order(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

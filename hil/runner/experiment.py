@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from hil.runner.methods import METHODS
+from hil.runner.provenance import code_version
 from hil.world.scenario import load_scenario
 from robot_runtime.config.detector import DEFAULT_INPUT_SIZE, DEFAULT_MODEL
 from tdsp_core.errors import ConfigError, TdspError
@@ -108,7 +109,7 @@ def validate_grid(grid: ExperimentGrid) -> dict[str, str]:
 
 def _request_record(grid: ExperimentGrid, scenario: str, method: str, seed: int) -> dict[str, Any]:
     return {"scenario": scenario, "method": method, "seed": seed, "minutes": grid.minutes,
-            "detector": grid.detector, "input_size": grid.input_size}
+            "detector": grid.detector, "input_size": grid.input_size, "code": code_version()}
 
 
 def _effective(record: Mapping[str, Any]) -> dict[str, Any]:

@@ -37,6 +37,10 @@ class HybridPolicy:
     def __init__(self, config: ClusteringConfig, space: AttributeSpace,
                  evidence: SlotEvidence | None = None) -> None:
         self.threshold = config.hybrid_threshold
+        #: A peer's cluster merges with a local one above this, leading the next best by
+        #: ``remote_margin`` (see :func:`robot_runtime.clustering.remote.fold_remote`).
+        self.remote_threshold = config.remote_threshold
+        self.remote_margin = config.remote_margin
         self.consolidate_threshold = config.consolidate_threshold
         self.attribute_weight = config.attribute_weight
         self.track_break_score = config.track_break_score

@@ -40,6 +40,14 @@ class PaperPolicy:
         self.threshold = config.threshold
         self.consolidate_threshold = float("inf")
 
+    @property
+    def remote_threshold(self) -> float:
+        """A peer's cluster merges by the same rule as a new track."""
+        return self.threshold
+
+    #: No ratio test on a peer's cluster: the published rule has none.
+    remote_margin = 0.0
+
     def _vectors(self, index: ClusterIndex) -> np.ndarray:
         """``(rows, D)`` the vectors a new track is compared with: the representatives."""
         return index.representative

@@ -22,7 +22,6 @@ from robot_runtime.clustering.state import (
     Assignment,
     AssignmentReason,
     ClusterState,
-    TrackKey,
     Update,
 )
 from tdsp_core.errors import InputError
@@ -113,51 +112,65 @@ def _add_members(
     state.revision += 1
 
 
+def _note_frames(engine: Host, members: Sequence[Observation]) -> None:
+    """Cannot-links from the peer's frames: tracks one robot saw in the same frame are different
+    people, also when they arrive as different clusters (before any merge is decided)."""
+    for obs in members:
+        engine.table.tracks.note_frame(obs.origin, obs.frame, obs.track_id)
+    engine.table.forget_evicted_tracks()
+
+
 def _register_tracks(
     engine: Host, state: ClusterState, members: Sequence[Observation]
 ) -> None:
-    by_frame: dict[tuple[str, int], set[int]] = {}
     table = engine.table
     for obs in members:
-        key: TrackKey = (obs.origin, obs.track_id)
-        table.attach_track(key, state)
-        by_frame.setdefault((obs.origin, obs.frame), set()).add(obs.track_id)
-    for (origin, _frame), tracks in by_frame.items():
-        for a in tracks:
-            for b in tracks:
-                if a < b:
-                    table.tracks.link((origin, a), (origin, b))
+        table.attach_track((obs.origin, obs.track_id), state)
     table.forget_evicted_tracks()
 
 
 def _best_local(
-    engine: Host, remote: ClusterState, members: Sequence[Observation]
+    engine: Host, remote: ClusterState, members: Sequence[Observation],
+    fresh: Sequence[Observation],
 ) -> tuple[str | None, float | None, str]:
-    """``(local cluster the remote one merges with or None, deciding score, why)``."""
-    table, index = engine.table, engine.table.index
-    for obs in members:  # a member track already held here links the clusters
+    """``(local cluster the remote one merges with or None, deciding score, why)``.
+
+    A fresh member's track already held here links the clusters. Otherwise the best local
+    cluster not cannot-linked to any member's track wins when its score reaches the policy's
+    ``remote_threshold`` and leads the next best by ``remote_margin``: a swarm offers each
+    cluster many candidates, and a near tie between two of them is no evidence for either.
+    """
+    table, index, policy = engine.table, engine.table.index, engine.policy
+    for obs in fresh:
         local = table.live(table.tracks.cluster_of((obs.origin, obs.track_id)))
         if local is not None:
             return local.cluster_id, None, f"shares track {obs.origin}/{obs.track_id}"
     rows = index.live_rows()
     if rows.size == 0:
         return None, None, ""
-    embedding = remote.centroid() if engine.policy.matches_by_centroid else remote.summary_embedding
+    embedding = remote.centroid() if policy.matches_by_centroid else remote.summary_embedding
     encoded = engine.encode_votes(remote.votes)
-    scores = engine.policy.scores(index, rows, embedding, encoded)
-    if engine.policy.constrained:
+    scores = policy.scores(index, rows, embedding, encoded)
+    if policy.constrained:
         banned: set[str] = set()
-        for obs in members:
-            banned |= table.tracks.linked_clusters((obs.origin, obs.track_id))
+        for key in {(obs.origin, obs.track_id) for obs in members}:
+            banned |= table.tracks.linked_clusters(key)
         for cluster in banned:
             if cluster in index:
                 scores[np.searchsorted(rows, index.row(cluster))] = -np.inf
-    best = int(np.argmax(scores))
-    if scores[best] >= engine.policy.threshold:
-        row = int(rows[best])
-        parts = engine.policy.score_parts(index, row, embedding, encoded)
-        return index.ids[row], float(scores[best]), threshold_text(parts, engine.policy.threshold)
-    return None, None, ""
+    order = np.argsort(-scores, kind="stable")[:2]
+    best = int(order[0])
+    runner_up = float(scores[order[1]]) if order.size > 1 else -np.inf
+    if scores[best] < policy.remote_threshold or scores[best] - runner_up < policy.remote_margin:
+        return None, None, ""
+    row = int(rows[best])
+    why = threshold_text(policy.score_parts(index, row, embedding, encoded),
+                         policy.remote_threshold)
+    if policy.remote_margin > 0:
+        lead = scores[best] - runner_up
+        why += (f", lead {lead:.2f} >= {policy.remote_margin:.2f}" if np.isfinite(lead)
+                else ", no other candidate")
+    return index.ids[row], float(scores[best]), why
 
 
 def fold_remote(
@@ -165,6 +178,7 @@ def fold_remote(
 ) -> Assignment:
     """See :meth:`ClusterEngine.merge_remote`."""
     table = engine.table
+    _note_frames(engine, members)
     held = table.live(cluster.cluster_id)
     if held is not None:
         _add_members(engine, held, members)
@@ -178,7 +192,7 @@ def fold_remote(
     remote = state_from_record(cluster, fresh, engine.config.recent_descriptions, dim)
     for obs in fresh:
         table.mark_seen(obs.obs_id)
-    local_id, score, why = _best_local(engine, remote, fresh)
+    local_id, score, why = _best_local(engine, remote, members, fresh)
     merges: tuple[MergeRecord, ...] = ()
     reason: AssignmentReason
     if local_id is None:
@@ -217,6 +231,9 @@ def apply_remote_merge(engine: Host, merge: MergeRecord, now: float) -> Update:
         table.alias(victim_id, survivor_id)
         return Update()
     decided = f"merge decided by {merge.origin} ({merge.absorbed} into {merge.into})"
+    if survivor is not None and (why := _refusal(engine, victim, survivor)):
+        logger.info("%s: kept apart here, %s", decided, why)
+        return Update(kept_apart=(merge,))
     if survivor is None:  # the survivor is unknown here: the victim's state takes its id
         table.rename(victim, survivor_id)
         victim.note(f"{victim_id} renamed {survivor_id}: {decided}")
@@ -225,6 +242,23 @@ def apply_remote_merge(engine: Host, merge: MergeRecord, now: float) -> Update:
                       decided)
     table.fold(survivor, victim, now, note)
     return Update(changed=(survivor.record(),))
+
+
+def _refusal(engine: Host, victim: ClusterState, survivor: ClusterState) -> str:
+    """Why this robot's own evidence refuses to merge two clusters it holds ("" if it does not):
+    a peer's error would otherwise spread to every robot it meets. Only constrained policies
+    (hybrid) check; the paper and visual rules apply every peer's merge."""
+    policy = engine.policy
+    if not policy.constrained:
+        return ""
+    if engine.table.tracks.linked(victim.tracks, survivor.tracks):
+        return "a track of each was seen in one frame"
+    index = engine.table.index
+    parts = policy.pair_parts(index, index.row(victim.cluster_id), index.row(survivor.cluster_id))
+    threshold = engine.config.peer_merge_threshold
+    if parts.total < threshold:
+        return f"{parts.text()} < {threshold:.2f}"
+    return ""
 
 
 def load_records(

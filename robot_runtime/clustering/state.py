@@ -49,10 +49,13 @@ class Assignment:
 
 @dataclass(frozen=True, slots=True)
 class Update:
-    """Records changed by a periodic pass (refreshed summaries, consolidation merges)."""
+    """Records changed by a periodic pass (refreshed summaries, consolidation merges), or by a
+    peer's merge record; ``kept_apart``: peers' merge records this robot's own evidence refused
+    (recorded and passed on, not applied)."""
 
     changed: tuple[ClusterRecord, ...] = ()
     merges: tuple[MergeRecord, ...] = ()
+    kept_apart: tuple[MergeRecord, ...] = ()
 
 
 @dataclass(slots=True)
@@ -133,6 +136,8 @@ class TrackRegistry:
         self.max_tracks = max_tracks
         self.max_links = max_links
         self._tracks: OrderedDict[TrackKey, TrackEntry] = OrderedDict()
+        # (origin, frame) -> tracks a peer's observations showed in it, most recent frames kept
+        self._frames: OrderedDict[tuple[str, int], set[int]] = OrderedDict()
         self.evicted: list[tuple[TrackKey, str]] = []  # (key, cluster) dropped since last drain
 
     def __len__(self) -> int:
@@ -164,6 +169,31 @@ class TrackRegistry:
             links = self.entry(x).links
             if y not in links and len(links) < self.max_links:
                 links.add(y)
+
+    def note_frame(self, origin: str, frame: int, track: int) -> None:
+        """A received observation showed ``track`` in ``frame`` of robot ``origin``: link it
+        with the other tracks seen in that frame, whichever clusters brought them (the peer's
+        co-visible tracks arrive as separate clusters). At most ``max_tracks`` frames are kept."""
+        tracks = self._frames.get((origin, frame))
+        if tracks is None:
+            tracks = self._frames[(origin, frame)] = set()
+            while len(self._frames) > self.max_tracks:
+                self._frames.popitem(last=False)
+        if track in tracks:
+            return
+        for other in tracks:
+            self.link((origin, track), (origin, other))
+        if len(tracks) < self.max_links:
+            tracks.add(track)
+
+    def linked(self, a: set[TrackKey], b: set[TrackKey]) -> bool:
+        """Whether a track of ``a`` and one of ``b`` cannot be the same person."""
+        small, large = (a, b) if len(a) <= len(b) else (b, a)
+        for key in small:
+            entry = self._tracks.get(key)
+            if entry is not None and not entry.links.isdisjoint(large):
+                return True
+        return False
 
     def linked_clusters(self, key: TrackKey) -> set[str]:
         """Clusters holding a track that cannot be the same person as ``key``."""

@@ -47,7 +47,8 @@ def format_status(stats: dict) -> str:
     counters = daemon.get("counters", {})
     lines = [f"robot {daemon.get('robot', '?')}: rss {daemon.get('rss_bytes', 0) / 2**20:.0f} MiB"]
     for key in ("frames", "frames_processed", "detections", "descriptions", "describer_fallbacks",
-                "crops_rejected", "remote_observations", "remote_merges"):
+                "crops_rejected", "remote_observations", "remote_merges",
+                "remote_kept_apart"):
         lines.append(f"  {key:22s} {counters.get(key, 0)}")
     camera = daemon.get("camera", {})
     if camera:

@@ -71,6 +71,21 @@ class ClusteringConfig(Section):
     attach_max_views: int = Field(
         2, ge=0, le=1000, description="Hybrid: largest fragment attached that way (0: off)"
     )
+    remote_threshold: float = Field(
+        2.0, ge=-5, le=5,
+        description="Hybrid: combined score above which a peer's cluster merges with a local one",
+    )
+    remote_margin: float = Field(
+        0.0, ge=0, le=10,
+        description="Hybrid: ... when that local cluster beats the next best by at least this "
+        "(a ratio test against the many candidates a swarm brings; 0: off)",
+    )
+    peer_merge_threshold: float = Field(
+        1.5, ge=-1000, le=5,
+        description="Hybrid: a peer's merge record is applied only when the two clusters score "
+        "at least this here and no cannot-link joins them; else both are kept apart here "
+        "(-1000: apply every peer's merge)",
+    )
     consolidate_every_s: float = Field(
         30.0, ge=0, le=3600, description="Period of the fragment-merging pass (0: off) [s]"
     )

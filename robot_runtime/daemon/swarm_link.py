@@ -81,6 +81,7 @@ class SwarmSink:
         observations: list[tuple[Observation, str]] = []
         records: dict[str, ClusterRecord] = {}
         decided: list[MergeRecord] = []
+        kept_apart: list[MergeRecord] = []
         for cluster, members in groups:
             try:
                 self._check_dims(cluster, members)
@@ -97,12 +98,17 @@ class SwarmSink:
                 continue
             update = self._engine.apply_merge(merge, now)
             records.update((r.cluster_id, r) for r in update.changed)
-            decided += (merge, *update.merges)
+            if update.kept_apart:
+                kept_apart += update.kept_apart
+            else:
+                decided += (merge, *update.merges)
         self._store.commit(
-            observations=observations, clusters=list(records.values()), merges=decided
+            observations=observations, clusters=list(records.values()), merges=decided,
+            kept_apart=kept_apart,
         )
         self._status.count("remote_observations", len(observations))
         self._status.count("remote_merges", sum(m.origin not in refused for m in merges))
+        self._status.count("remote_kept_apart", len(kept_apart))
         return refused
 
     def note_version(self, origin: str, seq: int) -> None:
