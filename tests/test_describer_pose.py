@@ -121,6 +121,19 @@ def test_slots_from_painted_parts(garments: dict, skin: set, expected: dict) -> 
     assert set(seen.confidence) >= set(stated)
 
 
+def test_short_sleeves_in_the_top_s_colour_are_doubtful() -> None:
+    """Skin-coloured forearms under a top of the same colour may be sleeves: less confident."""
+    tan = (200, 150, 110)  # the painted skin's colour
+    confidence = {}
+    for top in (RED, tan):
+        garments = {"torso": top, "upper_arms": top, "hips": BLUE, "thighs": BLUE,
+                    "knees": BLUE, "shins": BLUE}
+        seen = measure(_painted(garments, {"forearms"}), pose_score=1.0, eyes_row=None)
+        assert seen.values["sleeves"] == "short"
+        confidence[top] = seen.confidence["sleeves"]
+    assert confidence[tan] < 0.7 * confidence[RED]
+
+
 def test_a_torso_without_shoulders_says_no_top() -> None:
     pose = standing_pose()
     presence = pose.presence.copy()
@@ -169,8 +182,10 @@ def test_no_pose_on_a_blank_crop(pose_model: LiteRtPose) -> None:
 
 
 #: Measured on the real set (67 crops, `tdsp eval describer --set real`): pooled precision
-#: 0.922, coverage 0.810 over the four target slots. Floors a few points below.
-REAL_FLOORS = {"precision": 0.88, "coverage": 0.76}
+#: 0.942, coverage 0.755 over the four target slots (0.922 / 0.810 before the colour
+#: confidence cut of issue 12). Floors a few points below; per slot, the issue's goal.
+REAL_FLOORS = {"precision": 0.9, "coverage": 0.72}
+REAL_SLOT_GOAL = {"precision": 0.85, "coverage": 0.7}
 
 
 def test_real_set_floors(real_set: list, pose_model: LiteRtPose) -> None:
@@ -183,5 +198,8 @@ def test_real_set_floors(real_set: list, pose_model: LiteRtPose) -> None:
     precision, coverage = scores.pooled(TARGET_SLOTS)
     assert precision >= REAL_FLOORS["precision"], scores.table()
     assert coverage >= REAL_FLOORS["coverage"], scores.table()
+    for slot in TARGET_SLOTS:
+        assert scores.precision(slot) >= REAL_SLOT_GOAL["precision"], scores.table()
+        assert scores.coverage(slot) >= REAL_SLOT_GOAL["coverage"], scores.table()
     for slot in ("sleeves", "lower_type", "lower_color", "shoes_color"):  # not in the picture
         assert scores.outside[slot] == 0, scores.table()

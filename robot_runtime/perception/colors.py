@@ -158,6 +158,9 @@ GARMENT_BLACK_L: Final[float] = 30.0
 GARMENT_WHITE_L: Final[float] = 72.0
 #: Blue hues darker than this are navy: dark indigo denim (L* 26-45 under daylight) is "blue".
 GARMENT_NAVY_L: Final[float] = 25.0
+#: Hue angle [deg] where yellow gives way to green: midway between the sRGB primaries' yellow
+#: (102 deg) and green (136 deg) in CIELAB.
+YELLOW_GREEN_HUE: Final[float] = 119.0
 
 
 def classify_garment_pixels(lab: np.ndarray) -> np.ndarray:
@@ -166,7 +169,8 @@ def classify_garment_pixels(lab: np.ndarray) -> np.ndarray:
     Neutral pixels (chroma below ``GARMENT_NEUTRAL_CHROMA``, or below 12 % of ``L*`` for light
     pixels, whose chroma a slight cast inflates) are black / gray / white by lightness. Others
     by hue: pink-red-orange-yellow-green-blue-purple around the circle, with lightness and
-    chroma splitting red/pink, orange/brown/beige, yellow/beige and blue/navy.
+    chroma splitting red/pink, orange/brown/beige, yellow/beige and blue/navy. Yellow ends at
+    ``YELLOW_GREEN_HUE``: a pale yellow or beige shirt under a slightly green light is not green.
     """
     lab = lab.reshape(-1, 3).astype(np.float32)
     light, a, b = lab[:, 0], lab[:, 1], lab[:, 2]
@@ -188,10 +192,10 @@ def classify_garment_pixels(lab: np.ndarray) -> np.ndarray:
         (hue >= 20) & (hue < 75) & (chroma < 35) & (light >= 60), "beige",
         (hue >= 45) & (hue < 75) & (chroma >= 35) & (light >= 45), "orange",
         (hue >= 45) & (hue < 75) & (chroma >= 35) & (light < 45), "brown",
-        (hue >= 75) & (hue < 105) & (chroma >= 40), "yellow",
-        (hue >= 75) & (hue < 105) & (chroma < 40) & (light >= 55), "beige",
-        (hue >= 75) & (hue < 105) & (chroma < 40) & (light < 55), "brown",
-        (hue >= 105) & (hue < 200), "green",
+        (hue >= 75) & (hue < YELLOW_GREEN_HUE) & (chroma >= 40), "yellow",
+        (hue >= 75) & (hue < YELLOW_GREEN_HUE) & (chroma < 40) & (light >= 55), "beige",
+        (hue >= 75) & (hue < YELLOW_GREEN_HUE) & (chroma < 40) & (light < 55), "brown",
+        (hue >= YELLOW_GREEN_HUE) & (hue < 200), "green",
         (hue >= 200) & (hue < 305) & ~dark, "blue",
         (hue >= 200) & (hue < 305) & dark, "navy",
         (hue >= 305) & (hue < 335) & (light >= 60), "pink",
@@ -205,9 +209,10 @@ def classify_garment_pixels(lab: np.ndarray) -> np.ndarray:
 def name_garment(lab: np.ndarray, min_pixels: int = 12) -> tuple[str | None, float]:
     """The colour of a garment's ``(N, 3)`` Lab pixels and the share that voted for it.
 
-    The lit 70 % of the pixels vote (folds and the shaded side are darker than the fabric);
-    near colours (``NEAR_COLORS``) count half for each other, so a navy-black split still
-    gives a confident dark garment.
+    The lit 70 % of the pixels vote (folds and the shaded side are darker than the fabric). The
+    share is the winner's alone: a navy-blue or gray-white split is a guess between two names,
+    and its low share keeps it from being stated (near colours once added half their votes,
+    which made such guesses look sure: issue 12).
     """
     lab = lab.reshape(-1, 3)
     if lab.shape[0] < min_pixels:
@@ -215,13 +220,7 @@ def name_garment(lab: np.ndarray, min_pixels: int = 12) -> tuple[str | None, flo
     lit = lit_share(lab, 0.7)
     shares = vote(classify_garment_pixels(lit), len(COLORS))
     best = int(np.argmax(shares))
-    support = float(shares[best])
-    from tdsp_core.attributes import colors_near
-
-    for other, share in enumerate(shares):
-        if other != best and colors_near(COLORS[best], COLORS[other]):
-            support += 0.5 * float(share)
-    return COLORS[best], min(1.0, support)
+    return COLORS[best], float(shares[best])
 
 
 def lit_share(lab: np.ndarray, keep: float) -> np.ndarray:

@@ -43,7 +43,16 @@ SHORTS_GAP: Final[float] = 0.3  # ... below which: shorts
 LONG_HAIR: Final[float] = 0.3  # hair share beside the neck above which hair is long
 SHORT_HAIR: Final[float] = 0.1  # ... below which it is short
 DENIM: Final[frozenset[str]] = frozenset({"blue", "navy"})
+SLEEVE_DELTA_E: Final[float] = 20.0  # forearm pixels this close to the top's colour: its sleeve
+#: Forearm share like the top above which short sleeves (skin) are doubtful: a sleeve is the
+#: top's own fabric (tuned on HIL seeds 1001-1009, odd; the converse test on long sleeves
+#: cost more right statements than wrong ones).
+SLEEVE_LIKE_TOP: Final[float] = 0.5
+SLEEVE_DOUBT: Final[float] = 0.6  # confidence factor when the fabric cue contradicts the skin
 HAIR_DELTA_E: Final[float] = 15.0  # pixels this close to the hair colour are hair
+#: Garment colour vote share at which its confidence is 0.5 and 1.0 (below 0.6 the crop's
+#: pixels name two colours about as often: HIL tuning seeds 1001-1009, odd, and the real set).
+COLOUR_SHARE_CUT: Final[tuple[float, float]] = (0.6, 1.0)
 
 
 @dataclass
@@ -67,6 +76,15 @@ class Seen:
 def _ramp(value: float, low: float, high: float) -> float:
     """0 at ``low``, 1 at ``high`` (either order), clipped."""
     return float(np.clip((value - low) / (high - low), 0.0, 1.0))
+
+
+def calibrated(evidence: float, cut: tuple[float, float]) -> float:
+    """A confidence in [0, 1] from evidence: 0.5 at ``cut[0]`` (stated with the default
+    ``min_slot_confidence``), 1.0 at ``cut[1]``, linear in between and from 0 below."""
+    low, high = cut
+    if evidence < low:
+        return round(0.5 * max(evidence, 0.0) / low, 3)
+    return round(0.5 + 0.5 * _ramp(evidence, low, high), 3)
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,9 +141,9 @@ def measure(crop: Crop, pose_score: float, eyes_row: float | None) -> Seen:
     """
     seen = Seen()
     upper, upper_share = _colour(crop, ("torso",))
-    seen.state("upper_color", upper, upper_share)
+    seen.state("upper_color", upper, calibrated(upper_share, COLOUR_SHARE_CUT))
     lower, lower_share = _lower_colour(crop)
-    seen.state("lower_color", lower, lower_share)
+    seen.state("lower_color", lower, calibrated(lower_share, COLOUR_SHARE_CUT))
     shoes, shoes_share = _colour(crop, ("feet",), min_pixels=MIN_PART_PIXELS)
     seen.state("shoes_color", shoes, shoes_share * 0.9)
     if crop.parts.seen["torso"] and upper is not None:
@@ -166,13 +184,28 @@ def _sleeves(crop: Crop) -> tuple[str, float] | None:
     skin = _skin_share(crop, "forearms")
     if skin is None:
         return None
+    like_top = _like_top(crop, "forearms")
     if skin >= SHORT_SLEEVE_SKIN:
         if not crop.face_visible and crop.height_px < SMALL_CROP_PX:
             return None  # a hand or a brown sleeve passes the generic skin test there
-        return "short", 0.6 + 0.4 * _ramp(skin, SHORT_SLEEVE_SKIN, 0.7)
+        doubt = SLEEVE_DOUBT if like_top is not None and like_top > SLEEVE_LIKE_TOP else 1.0
+        return "short", doubt * (0.6 + 0.4 * _ramp(skin, SHORT_SLEEVE_SKIN, 0.7))
     if skin <= LONG_SLEEVE_SKIN:
-        return "long", 0.6 + 0.4 * _ramp(skin, LONG_SLEEVE_SKIN, 0.0)
+        return "long", (0.6 + 0.4 * _ramp(skin, LONG_SLEEVE_SKIN, 0.0))
     return None
+
+
+def _like_top(crop: Crop, part: str) -> float | None:
+    """Share of a part's person pixels within ``SLEEVE_DELTA_E`` of the top's median colour
+    (None when the torso is not seen or the part is empty)."""
+    if not crop.parts.seen["torso"]:
+        return None
+    torso = _garment(crop, "torso")
+    region = crop.parts.masks[part] & crop.person
+    if torso.shape[0] < MIN_GARMENT_PIXELS or int(region.sum()) < MIN_PART_PIXELS:
+        return None
+    distance = np.linalg.norm(crop.lab[region] - np.median(torso, axis=0), axis=1)
+    return float((distance < SLEEVE_DELTA_E).mean())
 
 
 def _lower_type(crop: Crop, lower_color: str | None) -> tuple[str, float] | None:
