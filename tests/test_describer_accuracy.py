@@ -39,7 +39,9 @@ def samples() -> list[tuple[np.ndarray, PersonAttributes]]:
 def test_accuracy_floors_on_rendered_crops(samples: list) -> None:
     assert len(samples) >= 100
     assert all(crop.shape[0] >= 80 for crop, _ in samples)
-    result = evaluate(AttributeDescriber(), samples)
+    # Every slot stated (no confidence cut): the floors hold the decisions themselves; leaving
+    # unsure slots out is scored as precision and coverage (`tdsp eval describer`).
+    result = evaluate(AttributeDescriber(min_slot_confidence=0.0), samples)
     for key, floor in FLOORS.items():
         assert result.accuracy(key) >= floor, result.table()
 

@@ -55,7 +55,7 @@ def test_achromatic_care(rgb: tuple[int, int, int], expected: str) -> None:
 @pytest.mark.parametrize("person", PEOPLE, ids=lambda p: f"{p.upper_color}-{p.lower_type}")
 def test_known_people_are_described(person: PersonAttributes) -> None:
     crop = draw_person(person, height=150, seed=3)
-    found = AttributeDescriber().analyse(crop)[0]
+    found = AttributeDescriber(min_slot_confidence=0.0).analyse(crop)[0]  # every decision
     for key in ("upper_color", "lower_color", "sleeves", "hair_color", "upper_pattern"):
         assert getattr(found, key) == getattr(person, key), key
     if person.lower_type in ("shorts", "skirt"):
@@ -66,7 +66,7 @@ def test_accuracy_on_a_synthetic_cast() -> None:
     from hil.world.appearance import draw_cast
 
     cast = draw_cast(80, np.random.default_rng(5))
-    describer = AttributeDescriber()
+    describer = AttributeDescriber(min_slot_confidence=0.0)  # every decision, none left out
     hits = {"upper_color": 0, "lower_color": 0, "sleeves": 0}
     for i, person in enumerate(cast):
         crop = draw_person(person, height=90 + i % 100, seed=i, gain=0.85 + 0.075 * (i % 5))
@@ -129,3 +129,49 @@ def test_never_raises_on_odd_but_valid_crops() -> None:
             assert 0.0 <= description.confidence <= 1.0
             assert parse_attributes(description.text).known().keys() <= \
                 description.attributes.known().keys()
+
+
+@pytest.mark.parametrize(("rgb", "expected"), [
+    ((225, 225, 150), "beige"), ((210, 215, 120), "yellow"), ((200, 210, 140), "beige"),
+    ((150, 200, 90), "green"), ((40, 140, 60), "green"),
+])
+def test_yellowish_garments_are_not_green(rgb: tuple[int, int, int], expected: str) -> None:
+    """Yellow gives way to green midway between the sRGB yellow and green hues (~119 deg)."""
+    pixels = np.array([[rgb[::-1]]] * 30, dtype=np.uint8)
+    assert colors.name_garment(colors.to_lab(pixels).reshape(-1, 3))[0] == expected
+
+
+def test_a_split_colour_is_not_confident() -> None:
+    """Half navy, half blue pixels: either name is a guess (near colours add no support)."""
+    navy = colors.to_lab(np.array([[(85, 35, 25)]] * 30, np.uint8)).reshape(-1, 3)
+    blue = colors.to_lab(np.array([[(200, 90, 40)]] * 30, np.uint8)).reshape(-1, 3)
+    name, share = colors.name_garment(np.concatenate([navy, blue]))
+    assert name in ("navy", "blue") and share == pytest.approx(0.5, abs=0.05)
+
+
+def test_band_path_leaves_out_unsure_target_slots() -> None:
+    from hil.world.appearance import draw_cast
+
+    describer = AttributeDescriber()
+    everything = AttributeDescriber(min_slot_confidence=0.0)
+    left_out = 0
+    for i, person in enumerate(draw_cast(40, np.random.default_rng(7))):
+        crop = draw_person(person, height=90 + 3 * i, seed=i)
+        found, _, slots = describer.analyse_slots(crop)
+        every, _, every_slots = everything.analyse_slots(crop)
+        for slot in ("upper_color", "lower_color", "sleeves", "lower_type"):
+            if getattr(found, slot) is not None:
+                assert slots[slot] >= 0.5 and getattr(found, slot) == getattr(every, slot)
+            elif getattr(every, slot) is not None:
+                assert every_slots[slot] < 0.5
+                left_out += 1
+    assert left_out > 0  # some evidence is always weak among 40 people
+
+
+@pytest.mark.parametrize(("evidence", "expected"), [
+    (0.0, 0.0), (0.3, 0.25), (0.6, 0.5), (0.8, 0.75), (1.0, 1.0), (1.5, 1.0),
+])
+def test_calibrated_confidence(evidence: float, expected: float) -> None:
+    from robot_runtime.perception.describers.seen import calibrated
+
+    assert calibrated(evidence, (0.6, 1.0)) == pytest.approx(expected)

@@ -26,7 +26,9 @@ Band decisions:
   sleeves are a t-shirt; a top ending low over the hips, or open at the chest, a jacket;
   otherwise a sweater;
 - presentation only from weak cues (long hair, skirt, dress -> woman; short hair with trousers
-  -> man), which lowers the confidence instead of pretending to know.
+  -> man), which lowers the confidence instead of pretending to know;
+- the four target slots (garment colours, sleeves, lower type) get a confidence from the margin
+  of their evidence (:func:`band_confidences`) and are left out below ``min_slot_confidence``.
 
 Everything without evidence stays ``None``; accessories are never guessed.
 
@@ -37,7 +39,7 @@ from __future__ import annotations
 
 import hashlib
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Final
 
 import numpy as np
@@ -72,6 +74,13 @@ LIT_SHARE: Final[float] = 1.0  # share of a region's brightest pixels that name 
 #: Colours jeans come in (a beige or brown faded pair is rare: those are trousers).
 DENIM: Final[frozenset[str]] = frozenset({"blue", "navy", "black", "gray"})
 DENIM_FADE: Final[float] = 0.2  # knee share lighter than the garment above which: jeans
+#: Band-path evidence at which a target slot's confidence is 0.5 (stated with the default
+#: ``min_slot_confidence``) and 1.0: calibrated on HIL tuning seeds 1001-1009 (odd) so that the
+#: least sure quarter of each slot is left out (docs/results.md, issue 12).
+UPPER_SHARE_CUT: Final[tuple[float, float]] = (0.55, 0.9)  # the colour's vote share
+LOWER_SHARE_CUT: Final[tuple[float, float]] = (0.6, 0.9)
+SLEEVE_EVIDENCE_CUT: Final[tuple[float, float]] = (0.17, 0.5)  # see :func:`_sleeve_evidence`
+LOWER_TYPE_EVIDENCE_CUT: Final[tuple[float, float]] = (0.23, 0.5)  # :func:`_lower_type_evidence`
 
 
 @dataclass(frozen=True, slots=True)
@@ -204,6 +213,43 @@ def _upper_type(f: BodyFeatures, sleeves: str, lower_type: str | None) -> str:
     return "sweater"
 
 
+def _sleeve_evidence(f: BodyFeatures, sleeves: str) -> float:
+    """How far the forearm/upper-arm width ratio is from the cut, plus agreeing skin: more skin
+    on the forearms than on the upper arms for short sleeves, less for long ones."""
+    margin = abs(f.sleeve_ratio - SHORT_SLEEVE_RATIO)
+    if sleeves == "short":
+        return margin + 0.3 * (f.forearm_skin - f.upper_arm_skin)
+    return margin + 0.3 * (f.upper_arm_skin - f.forearm_skin + 0.3)
+
+
+def _lower_type_evidence(f: BodyFeatures, lower_type: str) -> float:
+    """The smallest margin of the decision's cues to their cuts, plus a fifth of the lower
+    garment's colour share (a split colour means the legs' garment was not found cleanly)."""
+    if lower_type in ("shorts", "skirt"):
+        margin = 2.0 * min(f.shin_bare - SHIN_BARE, abs(f.thigh_bare - SHORTS_THIGH_BARE))
+    else:
+        margin = SHIN_BARE - f.shin_bare
+        if f.lower_color in DENIM:
+            margin = min(margin, abs(f.denim_fade - DENIM_FADE))
+    return margin + 0.2 * f.lower_share
+
+
+def band_confidences(f: BodyFeatures, attributes: PersonAttributes) -> dict[str, float]:
+    """Confidences of the band path's target slots (the other slots get none)."""
+    slots: dict[str, float] = {}
+    if attributes.upper_color is not None:
+        slots["upper_color"] = seen.calibrated(f.upper_share, UPPER_SHARE_CUT)
+    if attributes.lower_color is not None:
+        slots["lower_color"] = seen.calibrated(f.lower_share, LOWER_SHARE_CUT)
+    if attributes.sleeves is not None:
+        slots["sleeves"] = seen.calibrated(_sleeve_evidence(f, attributes.sleeves),
+                                       SLEEVE_EVIDENCE_CUT)
+    if attributes.lower_type is not None:
+        slots["lower_type"] = seen.calibrated(_lower_type_evidence(f, attributes.lower_type),
+                                          LOWER_TYPE_EVIDENCE_CUT)
+    return slots
+
+
 def decide(features: BodyFeatures, skin_tone: str | None) -> PersonAttributes:
     """Attributes from measurements; slots without evidence stay ``None``."""
     f = features
@@ -303,7 +349,10 @@ class AttributeDescriber:
         confidence = size * float(np.mean(shares))
         if attributes.presentation is not None:
             confidence *= 0.9  # presentation is a weak cue
-        return attributes, round(confidence, 3), {}
+        slots = band_confidences(features, attributes)
+        unsure = {k: None for k, v in slots.items() if v < self.min_slot_confidence}
+        return replace(attributes, **unsure), round(confidence, 3), {
+            k: v for k, v in slots.items() if k not in unsure}
 
     def _analyse_pose(self, crop: np.ndarray, pose_model: PoseModel
                       ) -> tuple[PersonAttributes, float, dict[str, float]]:
