@@ -4,7 +4,7 @@ Every slot is decided from the pixels of the part that carries it, under the per
 gets a confidence in [0, 1]; a slot whose part is outside the crop or occluded is not measured at
 all. The cues are those of real garments:
 
-- colours: the garment's own pixels (person mask, skin removed) after a gray-world white
+- colours: the garment's own pixels (person mask, skin removed) after a partial white
   balance on the background around the person, named by hue, chroma and lightness
   (:func:`robot_runtime.perception.colors.name_garment`);
 - sleeves: the share of skin between elbow and wrist;
