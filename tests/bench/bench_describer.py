@@ -92,6 +92,7 @@ def _accuracy_rows() -> list[tuple[str, float, str, str]]:
     from hil.evaluation.describer import EVAL_KEYS, evaluate, simulated_samples
 
     samples = list(simulated_samples("fifty-people", frames=40, seed=0, stride=10))
-    result = evaluate(AttributeDescriber(), samples)
+    # Every decision stated (no confidence cut), as tests/test_describer_accuracy.py holds them.
+    result = evaluate(AttributeDescriber(min_slot_confidence=0.0), samples)
     return [(f"accuracy {key} ({len(samples)} rendered crops)", 100.0 * result.accuracy(key), "%",
              ">= 85") for key in EVAL_KEYS]

@@ -293,7 +293,9 @@ class AttributeDescriber:
     With a pose model, body parts come from its keypoints and mask (:mod:`.seen`) and each slot
     is stated only when its part is in the crop and its confidence reaches
     ``min_slot_confidence``. Without one (``pose=None``), the older fixed bands of a standing
-    full-body box are used (:func:`measure`, :func:`decide`).
+    full-body box are used (:func:`measure`, :func:`decide`); there the four target slots
+    (garment colours, sleeves, lower type) are left out below ``min_slot_confidence``
+    (:func:`band_confidences`) and the others are stated as decided.
 
     Args:
         phrasing: ``"canonical"`` or ``"varied"`` (see :mod:`.phrasing`).
