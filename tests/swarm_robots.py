@@ -105,6 +105,7 @@ class Robot:
         key: bytes = KEY,
         pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
         embed: Callable[[Sequence[str]], np.ndarray] = bag_embed,
+        clustering: ClusteringConfig | None = None,
     ) -> None:
         self.robot_id = robot_id
         self.now = 0.0
@@ -112,7 +113,7 @@ class Robot:
         self.embed = embed
         self.store = Store.open(data_dir / f"{robot_id}.db", StoreLimits(), robot_id)
         self.engine = ClusterEngine(
-            ClusteringConfig(),
+            clustering or ClusteringConfig(),
             robot_id,
             embed,  # type: ignore[arg-type]
             ConsensusSummarizer(),

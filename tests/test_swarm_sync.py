@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from robot_runtime.config.clustering import ClusteringConfig
 from robot_runtime.ports import PeerTransport
 from robot_runtime.swarm import chunks, codec
 from robot_runtime.swarm.auth import Envelope
@@ -22,8 +23,10 @@ def radio() -> QueueRadio:
     return QueueRadio()
 
 
-def robots(tmp_path: Path, radio: QueueRadio, names: str, **config: object) -> list[Robot]:
-    made = [Robot(n, tmp_path, radio.attach(n), exchange_config(**config)) for n in names]
+def robots(tmp_path: Path, radio: QueueRadio, names: str,
+           clustering: ClusteringConfig | None = None, **config: object) -> list[Robot]:
+    made = [Robot(n, tmp_path, radio.attach(n), exchange_config(**config), clustering=clustering)
+            for n in names]
     return made
 
 
@@ -127,8 +130,10 @@ def test_a_replayed_chunk_is_dropped(tmp_path: Path, radio: QueueRadio) -> None:
 
 
 def test_merge_records_travel_a_to_b_to_c(tmp_path: Path, radio: QueueRadio) -> None:
-    """A cluster absorbed at a (after c already holds it) is absorbed at c, via b only."""
-    a, b, c = fleet = robots(tmp_path, radio, "abc")
+    """A cluster absorbed at a (after c already holds it) is absorbed at c, via b only (robots
+    that apply every peer's merge: a's merge of two unlike people is taken on trust)."""
+    trusting = ClusteringConfig(peer_merge_threshold=-1000)
+    a, b, c = fleet = robots(tmp_path, radio, "abc", clustering=trusting)
     radio.cut.add(frozenset("ac"))
     scripted(a, PEOPLE, ["green", "black"])
     run(fleet)
@@ -144,6 +149,29 @@ def test_merge_records_travel_a_to_b_to_c(tmp_path: Path, radio: QueueRadio) -> 
     assert set(c.identities().values()) == {green}
     assert c.engine.resolve(black) == green  # the engine follows too: new data lands there
     assert_same_identities(fleet)
+
+
+def test_a_merge_that_peers_evidence_refutes_travels_but_folds_nothing(
+    tmp_path: Path, radio: QueueRadio
+) -> None:
+    """a (which applies every merge) merges a green and a black top; b and c hold the record
+    (and pass it on) but keep the two people apart, and a's own store stays merged."""
+    trusting = ClusteringConfig(peer_merge_threshold=-1000)
+    a, b, c = fleet = [Robot(n, tmp_path, radio.attach(n), exchange_config(),
+                             clustering=trusting if n == "a" else None) for n in "abc"]
+    radio.cut.add(frozenset("ac"))
+    scripted(a, PEOPLE, ["green", "black"])
+    run(fleet)
+    green, black = a.engine.resolve("a:c1"), a.engine.resolve("a:c2")
+    merge = MergeRecord(black, green, a.now, "a", a.store.next_seq())
+    update = a.engine.apply_merge(merge, a.now)
+    a.store.commit(clusters=update.changed, merges=(merge, *update.merges))
+    run(fleet)
+    assert len(partition(a.identities())) == 1
+    for robot in (b, c):
+        assert len(partition(robot.identities())) == 2, robot.robot_id
+        assert robot.status.snapshot()["counters"]["remote_kept_apart"] >= 1
+        assert robot.store.version_vector() == a.store.version_vector()  # held: not asked again
 
 
 def test_chunks_stay_under_the_bound_and_a_cut_sync_resumes(
