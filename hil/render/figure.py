@@ -167,8 +167,13 @@ class _Pose:
         return point[0] * self.right[0] + point[1] * self.right[1]
 
     def half_width(self, lateral: float, depth: float) -> float:
-        """Screen half-width of a body slice with half-extents ``lateral`` and ``depth`` [m]."""
-        return abs(self.right[0]) * lateral + abs(self.right[1]) * depth
+        """Screen half-width of a body slice with half-extents ``lateral`` and ``depth`` [m].
+
+        Bodies and heads are round in cross-section, so a slice is an ellipse: seen at an angle
+        it is narrower than the box of its two half-extents (a torso seen three-quarter on
+        leaves its arms beside it instead of in front of it).
+        """
+        return math.hypot(self.right[0] * lateral, self.right[1] * depth)
 
 
 class _Brush(GarmentDetails, HeadDetails, AccessoryDetails):
