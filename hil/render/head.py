@@ -49,8 +49,9 @@ class HeadDetails(BrushPrimitives):
         if facing < -0.3:  # from behind: hair down to the nape, a lighter crown
             self._ellipse(0.0, zc, half_w + 0.004, half_h + 0.002, dark_hair)
             self._ellipse(0.0, zc + 0.01, half_w * 0.8, half_h * 0.8, self.hair)
-            if facing > -0.85:  # three-quarter back: the cheek and jaw on the face's side
-                self._ellipse(forward_x * half_w * 0.72, zc - 0.03, 0.028, 0.038, shadow)
+            if facing > -0.85:  # three-quarter back: the cheek and jaw at the edge of the
+                # head on the face's side (a sliver, not a spot inside the hair)
+                self._ellipse(forward_x * (half_w - 0.02), zc - 0.036, 0.022, 0.042, shadow)
             if not self.long_hair and self.scale >= SMALL_SCALE:
                 self._ears(zc, half_w, facing, forward_x)
             return
@@ -100,5 +101,8 @@ class HeadDetails(BrushPrimitives):
     def _long_hair(self) -> None:
         h, lift = self.pose.h, self.pose.lift
         half = self.pose.half_width(0.09, 0.08)
-        self._slices([(0.95 * h + lift, half * 0.95, 0.0), (0.8 * h + lift, half * 1.05, 0.0),
-                      (0.74 * h + lift, half * 0.85, 0.0)], colour=self.hair)
+        # Falls from under the crown (the skull's hair gives the top its round outline, so no
+        # square corners stand beside the head) down the back, the ends tapering.
+        self._slices([(0.925 * h + lift, half * 0.95, 0.0), (0.8 * h + lift, half * 1.05, 0.0),
+                      (0.755 * h + lift, half * 0.9, 0.0), (0.735 * h + lift, half * 0.55, 0.0)],
+                     colour=self.hair)
