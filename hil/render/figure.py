@@ -36,9 +36,9 @@ LEG_SWING_RAD = 0.36  # peak thigh swing at full walking speed
 AA = cv2.LINE_AA
 #: Leg widths [m] at the hip, knee, calf and ankle: bare, or by lower garment (slimmer jeans
 #: cost detector recall).
-LEG_M = {"bare": (0.15, 0.1, 0.105, 0.065), "trousers": (0.165, 0.125, 0.125, 0.11),
+LEG_M = {"bare": (0.15, 0.1, 0.12, 0.065), "trousers": (0.165, 0.125, 0.125, 0.11),
          "jeans": (0.16, 0.12, 0.12, 0.11)}
-RIM = 0.75  # brightness of a limb's or the torso's edge: surfaces turn away from the light there
+RIM = 0.55  # brightness of a limb's or the torso's edge: surfaces turn away from the light there
 INNER = 0.72  # share of a part's width lit like its middle
 
 
@@ -252,7 +252,7 @@ class _Brush(GarmentDetails, HeadDetails, AccessoryDetails):
         if min(widths) * self.scale / 2 * (1 - INNER) < 0.5:
             # Too thin for a visible rim: round-capped lines, each as wide as its segment's
             # middle, in the limb's mean brightness.
-            shade = (1 + rim) / 2
+            shade = rim + INNER * (1 - rim)  # the limb's mean brightness
             flat = (colour[0] * shade, colour[1] * shade, colour[2] * shade, 255.0)
             for k in range(len(points) - 1):
                 thick = max(1, int(round((widths[k] + widths[k + 1]) / 2 * self.scale)))
