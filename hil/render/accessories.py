@@ -17,8 +17,10 @@ class AccessoryDetails(BrushPrimitives):
     def _backpack(self) -> None:
         pose, h, lift = self.pose, self.pose.h, self.pose.lift
         centre = pose.screen_x((0.0, -0.19, 0.0))
-        self._slices([(0.79 * h + lift, 0.11, 0.08), (0.77 * h + lift, 0.13, 0.09),
-                      (0.57 * h + lift, 0.135, 0.1)], centre=centre, colour=self.extra)
+        # A rounded top and bottom, as a filled bag has.
+        self._slices([(0.795 * h + lift, 0.07, 0.05), (0.785 * h + lift, 0.11, 0.08),
+                      (0.765 * h + lift, 0.13, 0.09), (0.585 * h + lift, 0.135, 0.1),
+                      (0.565 * h + lift, 0.115, 0.085)], centre=centre, colour=self.extra)
         if pose.cam[1] < -0.3:  # seen from behind: straps over the shoulders, a front pocket
             for side in (-1, 1):
                 top = (side * pose.shoulder_half * 0.55, -0.05, 0.815 * h + lift)
