@@ -52,11 +52,17 @@ def test_look_alikes_differ_where_the_cue_is(garment: dict, rows: tuple[float, f
 
 
 def test_trousers_and_jeans_keep_their_colour_at_the_seat() -> None:
-    """The fade starts below the seat: the pelvis, where the colour is named, is unchanged."""
+    """The fade starts below the seat: the pelvis, where the colour is named, is unchanged.
+
+    Compared where both paintings are opaque: jeans are a little slimmer than trousers, so the
+    legs' outlines differ by a pixel (no longer behind the hands), which is no change of colour."""
     trousers, jeans = _paint(BASE, "front"), _paint(_with(lower_type="jeans"), "front")
     rows = slice(int(0.5 * trousers.shape[0]), int(0.56 * trousers.shape[0]))
-    diff = np.abs(trousers[rows].astype(np.int16) - jeans[rows].astype(np.int16)).max(axis=2)
-    assert (diff > 40).mean() < 0.01
+    a, b = trousers[rows].astype(np.int16), jeans[rows].astype(np.int16)
+    both = (a[:, :, 3] == 255) & (b[:, :, 3] == 255)
+    diff = np.abs(a[:, :, :3] - b[:, :, :3]).max(axis=2)
+    assert both.mean() > 0.3  # the seat is in these rows
+    assert (diff[both] > 40).mean() < 0.01
 
 
 @pytest.mark.parametrize(("upper", "lower"), [

@@ -151,10 +151,11 @@ class _Pose:
             arm_swing = 0.9 * sign * swing
             shoulder = (side * self.shoulder_half, 0.0, shoulder_z - 0.02)
             upper, fore = 0.185 * h, 0.16 * h
-            elbow = (shoulder[0] + side * 0.03, shoulder[1] + upper * math.sin(arm_swing),
+            # Relaxed arms hang a little out: elbows clear of the waist, hands beside the thighs.
+            elbow = (shoulder[0] + side * 0.04, shoulder[1] + upper * math.sin(arm_swing),
                      shoulder[2] - upper * math.cos(arm_swing))
             bend = arm_swing + 0.25 + 0.4 * max(0.0, arm_swing)
-            wrist = (elbow[0] + side * 0.01, elbow[1] + fore * math.sin(bend),
+            wrist = (elbow[0] + side * 0.015, elbow[1] + fore * math.sin(bend),
                      elbow[2] - fore * math.cos(bend))
             hand = (wrist[0], wrist[1] + 0.06 * math.sin(bend), wrist[2] - 0.07 * math.cos(bend))
             self.arms.append((side, shoulder, elbow, wrist, hand))
