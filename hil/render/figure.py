@@ -36,9 +36,9 @@ LEG_SWING_RAD = 0.36  # peak thigh swing at full walking speed
 AA = cv2.LINE_AA
 #: Leg widths [m] at the hip, knee, calf and ankle: bare, or by lower garment (slimmer jeans
 #: cost detector recall).
-LEG_M = {"bare": (0.15, 0.1, 0.105, 0.065), "trousers": (0.165, 0.125, 0.125, 0.11),
+LEG_M = {"bare": (0.15, 0.1, 0.12, 0.065), "trousers": (0.165, 0.125, 0.125, 0.11),
          "jeans": (0.16, 0.12, 0.12, 0.11)}
-RIM = 0.75  # brightness of a limb's or the torso's edge: surfaces turn away from the light there
+RIM = 0.55  # brightness of a limb's or the torso's edge: surfaces turn away from the light there
 INNER = 0.72  # share of a part's width lit like its middle
 
 
@@ -151,10 +151,11 @@ class _Pose:
             arm_swing = 0.9 * sign * swing
             shoulder = (side * self.shoulder_half, 0.0, shoulder_z - 0.02)
             upper, fore = 0.185 * h, 0.16 * h
-            elbow = (shoulder[0] + side * 0.03, shoulder[1] + upper * math.sin(arm_swing),
+            # Relaxed arms hang a little out: elbows clear of the waist, hands beside the thighs.
+            elbow = (shoulder[0] + side * 0.04, shoulder[1] + upper * math.sin(arm_swing),
                      shoulder[2] - upper * math.cos(arm_swing))
             bend = arm_swing + 0.25 + 0.4 * max(0.0, arm_swing)
-            wrist = (elbow[0] + side * 0.01, elbow[1] + fore * math.sin(bend),
+            wrist = (elbow[0] + side * 0.015, elbow[1] + fore * math.sin(bend),
                      elbow[2] - fore * math.cos(bend))
             hand = (wrist[0], wrist[1] + 0.06 * math.sin(bend), wrist[2] - 0.07 * math.cos(bend))
             self.arms.append((side, shoulder, elbow, wrist, hand))
@@ -167,8 +168,13 @@ class _Pose:
         return point[0] * self.right[0] + point[1] * self.right[1]
 
     def half_width(self, lateral: float, depth: float) -> float:
-        """Screen half-width of a body slice with half-extents ``lateral`` and ``depth`` [m]."""
-        return abs(self.right[0]) * lateral + abs(self.right[1]) * depth
+        """Screen half-width of a body slice with half-extents ``lateral`` and ``depth`` [m].
+
+        Bodies and heads are round in cross-section, so a slice is an ellipse: seen at an angle
+        it is narrower than the box of its two half-extents (a torso seen three-quarter on
+        leaves its arms beside it instead of in front of it).
+        """
+        return math.hypot(self.right[0] * lateral, self.right[1] * depth)
 
 
 class _Brush(GarmentDetails, HeadDetails, AccessoryDetails):
@@ -247,7 +253,7 @@ class _Brush(GarmentDetails, HeadDetails, AccessoryDetails):
         if min(widths) * self.scale / 2 * (1 - INNER) < 0.5:
             # Too thin for a visible rim: round-capped lines, each as wide as its segment's
             # middle, in the limb's mean brightness.
-            shade = (1 + rim) / 2
+            shade = rim + INNER * (1 - rim)  # the limb's mean brightness
             flat = (colour[0] * shade, colour[1] * shade, colour[2] * shade, 255.0)
             for k in range(len(points) - 1):
                 thick = max(1, int(round((widths[k] + widths[k + 1]) / 2 * self.scale)))
