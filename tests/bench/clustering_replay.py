@@ -100,20 +100,26 @@ def replay(streams: dict[str, list[StreamItem]], config: ClusteringConfig,
     return {"alone": mean, "pooled": pooled}
 
 
+def clustering_config(settings: Sequence[str]) -> ClusteringConfig:
+    """The ``[clustering]`` section with ``KEY=VALUE`` overrides (values parsed as JSON when they
+    are, else taken as strings)."""
+    overrides: dict[str, object] = {}
+    for item in settings:
+        key, _, value = item.partition("=")
+        try:
+            overrides[key] = json.loads(value)
+        except json.JSONDecodeError:
+            overrides[key] = value
+    return ClusteringConfig(**overrides)
+
+
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", type=Path)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="clustering option, e.g. hybrid_threshold=1.1 (repeatable)")
     args = parser.parse_args(argv)
-    overrides: dict[str, object] = {}
-    for item in args.set:
-        key, _, value = item.partition("=")
-        try:
-            overrides[key] = json.loads(value)
-        except json.JSONDecodeError:
-            overrides[key] = value
-    config = ClusteringConfig(**overrides)
+    config = clustering_config(args.set)
     embed = minilm_embedder()
     for run in args.runs:
         result = replay(load_streams(run), config, embed)

@@ -42,7 +42,7 @@ from robot_runtime.config.clustering import ClusteringConfig
 from robot_runtime.summaries import ConsensusSummarizer
 from tdsp_core.types import MergeRecord, Observation
 from tests.bench.clustering_eval import minilm_embedder
-from tests.bench.clustering_replay import _robot_observations
+from tests.bench.clustering_replay import _robot_observations, clustering_config
 
 TICK_S = 1.0  # engine.tick period [simulated s], as the daemon's identity loop
 
@@ -177,14 +177,7 @@ def main(argv: list[str]) -> int:
                         help="how often robots in range exchange [simulated s]")
     parser.add_argument("--alone", action="store_true", help="also replay without radio")
     args = parser.parse_args(argv)
-    overrides: dict[str, object] = {}
-    for item in args.set:
-        key, _, value = item.partition("=")
-        try:
-            overrides[key] = json.loads(value)
-        except json.JSONDecodeError:
-            overrides[key] = value
-    config = ClusteringConfig(**overrides)
+    config = clustering_config(args.set)
     embed = minilm_embedder()
     for run in args.runs:
         for radio in (True, False) if args.alone else (True,):
