@@ -301,14 +301,12 @@ class Store(StoreReader):
     ) -> None:
         """One clustering step in one transaction: observations, then merges, then records.
 
-        ``kept_apart``: peers' merge records the clustering refused; they are held (the version
-        vector advances and they are passed on to other peers, who judge them for themselves)
-        but fold nothing here.
-
         In this order the clustering core's cluster records (with its member counts, summaries
         and votes after the merges) have the last word over the store's own bookkeeping, and a
         record of a cluster merged away in the same step is ignored. Same semantics as
         :meth:`add_observations`, :meth:`record_merge` and :meth:`put_cluster`; all or nothing.
+        ``kept_apart``: peers' merge records the clustering refused, held and passed on (peers
+        judge them for themselves) but folding nothing here.
         """
         dtype, max_thumb = self._limits.embedding_dtype, self._limits.max_thumbnail_bytes
         rows = [writes.observation_row(obs, cid, dtype, max_thumb) for obs, cid in observations]
