@@ -158,9 +158,10 @@ def _best_local(
         for cluster in banned:
             if cluster in index:
                 scores[np.searchsorted(rows, index.row(cluster))] = -np.inf
-    order = np.argsort(-scores, kind="stable")[:2]
-    best = int(order[0])
-    runner_up = float(scores[order[1]]) if order.size > 1 else -np.inf
+    best = int(np.argmax(scores))  # O(n): this runs for every cluster a peer sends
+    runner_up = -np.inf
+    if policy.remote_margin > 0 and scores.size > 1:
+        runner_up = float(np.max(np.delete(scores, best)))
     if scores[best] < policy.remote_threshold or scores[best] - runner_up < policy.remote_margin:
         return None, None, ""
     row = int(rows[best])
@@ -178,7 +179,8 @@ def fold_remote(
 ) -> Assignment:
     """See :meth:`ClusterEngine.merge_remote`."""
     table = engine.table
-    _note_frames(engine, members)
+    if engine.policy.constrained:  # only constrained policies read cannot-links
+        _note_frames(engine, members)
     held = table.live(cluster.cluster_id)
     if held is not None:
         _add_members(engine, held, members)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import bisect
+import itertools
 import json
 import math
 import sys
@@ -56,11 +57,6 @@ class Robot:
     stream: list[Observation]
     held: dict[str, tuple[Observation, str]] = field(default_factory=dict)
     merges: dict[tuple[str, int], MergeRecord] = field(default_factory=dict)
-    seq: int = 0
-
-    def next_seq(self) -> int:
-        self.seq += 1
-        return self.seq
 
 
 def _poses(run: Path) -> dict[int, tuple[list[float], list[tuple[float, float]]]]:
@@ -133,10 +129,10 @@ def replay(run: Path, config: ClusteringConfig, embed, exchange_every: float,
     people = sorted({gt for gt in truth.values() if gt is not None})
     robots = []
     for name, stream in sorted(_robot_observations(run).items()):
-        robot = Robot(name, None, stream)  # type: ignore[arg-type]
-        robot.engine = ClusterEngine(config, name, embed, ConsensusSummarizer(),
-                                     summary_debounce_s=2.0, next_seq=robot.next_seq)
-        robots.append(robot)
+        seqs = itertools.count(1)  # the merge-record counter a store would keep
+        engine = ClusterEngine(config, name, embed, ConsensusSummarizer(),
+                               summary_debounce_s=2.0, next_seq=lambda seqs=seqs: next(seqs))
+        robots.append(Robot(name, engine, stream))
     poses = _poses(run)
     events = sorted(((o.t, i, o) for i, r in enumerate(robots) for o in r.stream),
                     key=lambda e: (e[0], e[1], e[2].obs_id))
