@@ -126,14 +126,17 @@ class _Handler(BaseHTTPRequestHandler):
             else:
                 reply = state.default
         try:
-            self._answer(request, reply)
+            if reply.delay_s:  # the request's work
+                time.sleep(reply.delay_s)
         finally:
+            # Done before the answer is written: once it is, the client may send its next
+            # request, which would otherwise race this handler's bookkeeping (seen under load
+            # as one request too many in flight).
             with state.lock:
                 state.in_flight -= 1
+        self._answer(request, reply)
 
     def _answer(self, request: RecordedRequest, reply: Reply) -> None:
-        if reply.delay_s:
-            time.sleep(reply.delay_s)
         if reply.drop:
             self.close_connection = True
             return
