@@ -83,6 +83,19 @@ def test_consolidation_merges_fragments_and_follows_merges() -> None:
     assert later.cluster_id == "r1:c1" and later.reason == "track"
 
 
+@pytest.mark.parametrize(("max_clash", "clusters"), [(1.0, 2), (10.0, 1)])
+def test_a_fragment_is_not_attached_across_a_confident_clash(max_clash: float,
+                                                             clusters: int) -> None:
+    # One red view scores above attach_threshold against the only (green) group: the other
+    # slots agree and a single view's score is small either way. The clash alone keeps it out.
+    e = engine("hybrid", hybrid_threshold=5.0, attach_threshold=1.2, attach_max_clash=max_clash)
+    for seq in (1, 2, 3):
+        e.assign(observation(seq, GREEN, track_id=seq, t=seq * 10.0, frame=seq * 10))
+    e.assign(observation(4, RED, track_id=4, t=40.0, frame=40))
+    e.consolidate(now=50.0)
+    assert len(e) == clusters
+
+
 def test_tick_consolidates_on_its_period_and_refreshes_summaries() -> None:
     e = engine("hybrid", hybrid_threshold=5.0, consolidate_every_s=30)
     e.assign(observation(1, GREEN, track_id=1, t=0.0))

@@ -85,7 +85,7 @@ def test_a_peer_cluster_merged_on_arrival_is_explained() -> None:
     assert result.reason == "matched" and result.cluster_id == "r0:c1"
     (note,) = mine.record("r0:c1").merge_notes  # type: ignore[union-attr]
     assert note.startswith("swarm cluster r0:c1 and r1:c1 merged: same ")
-    assert "upper_color=red" in note and f">= {mine.config.hybrid_threshold:.2f}" in note
+    assert "upper_color=red" in note and f">= {mine.config.remote_threshold:.2f}" in note
 
 
 def test_a_peers_merge_record_is_explained_as_its_decision() -> None:

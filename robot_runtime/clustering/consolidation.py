@@ -20,6 +20,7 @@ from robot_runtime.clustering.consolidate import (
     plan_merges,
 )
 from robot_runtime.clustering.host import Host
+from robot_runtime.clustering.hybrid import HybridPolicy
 from robot_runtime.clustering.notes import merge_note
 from robot_runtime.clustering.state import Update
 from tdsp_core.types import ClusterRecord, MergeRecord
@@ -45,6 +46,7 @@ def consolidate(engine: Host, now: float) -> Update:
         sizes = np.array([table[c].member_count if c is not None else 0 for c in ids])
         attachments = decide_attachments(scores, sizes, merged, links, config.attach_threshold,
                                          config.attach_margin, config.attach_max_views)
+        attachments = _without_clashes(engine, rows, merged, attachments)
     groups = attach(len(ids), merged, attachments)
     explain = _Explainer(engine, rows, scores, merged, attachments)
     plans = []  # explained before any fold changes the survivors' rows and votes
@@ -62,6 +64,26 @@ def consolidate(engine: Host, now: float) -> Update:
     if merges:
         logger.info("consolidation merged %d clusters into %d", len(merges), len(groups))
     return Update(tuple(changed), tuple(merges))
+
+
+def _without_clashes(engine: Host, rows: np.ndarray, merged: list[list[int]],
+                     attachments: list[Attachment]) -> list[Attachment]:
+    """The attachments whose fragment has no slot clashing by more than ``attach_max_clash``
+    nats with any cluster of the group it would join: a fragment's few views make its score
+    small, but one confident clash ("red" against "green") is still evidence against it."""
+    policy = engine.policy
+    if not isinstance(policy, HybridPolicy):
+        return attachments
+    limit = -engine.config.attach_max_clash
+    group_of = {group[0]: group for group in merged}
+    kept = []
+    for attachment in attachments:
+        group = group_of.get(attachment.head, [attachment.head])
+        fragment = int(rows[attachment.index])
+        if all(policy.worst_slot(engine.table.index, fragment, int(rows[j])) >= limit
+               for j in group):
+            kept.append(attachment)
+    return kept
 
 
 class _Explainer:

@@ -165,6 +165,17 @@ class SlotEvidence:
             out += weight * np.log(np.maximum(1.0 + y, floor))
         return out / self.space.total_weight
 
+    def worst_slot(self, a: np.ndarray, b: np.ndarray) -> float:
+        """The most negative of :meth:`agreement`'s per-slot terms for two encoded rows (nats,
+        unweighted; 0 when no slot speaks against): how hard one slot clashes on its own."""
+        worst = 0.0
+        floor = float(np.exp(-MAX_LLR))
+        for (_, start, stop, _), ratio in zip(self._blocks, self._ratios, strict=True):
+            left, right = a[start:stop], b[start:stop]
+            if left.any() and right.any():
+                worst = min(worst, float(np.log(max(1.0 + float(left @ ratio @ right), floor))))
+        return worst
+
     def slot_llr(self, k: int) -> np.ndarray:
         """``(V, V)`` log-likelihood ratio of slot block ``k``'s value pairs, clipped.
 

@@ -82,6 +82,13 @@ class HybridPolicy:
         return ScoreParts(cosine, agreement, self.attribute_weight, "cosine",
                           "evidence" if self.evidence is not None else "agreement")
 
+    def worst_slot(self, index: ClusterIndex, a: int, b: int) -> float:
+        """The hardest single-slot clash between rows ``a`` and ``b`` (learned evidence, nats;
+        0: none). The fixed rule has no per-slot likelihood: 0 there."""
+        if self.evidence is None:
+            return 0.0
+        return self.evidence.worst_slot(index.attributes[a], index.attributes[b])
+
     def keeps_track(self, score: float) -> bool:
         """A track whose new description contradicts its cluster this much leaves it (ID switch)."""
         return score >= self.track_break_score

@@ -61,18 +61,23 @@ class ClusteringConfig(Section):
         2.0, ge=-5, le=5, description="Hybrid: score above which consolidation merges clusters"
     )
     attach_threshold: float = Field(
-        1.5, ge=-5, le=5,
+        1.2, ge=-5, le=5,
         description="Hybrid: a fragment of few views joins its best larger cluster above this",
     )
     attach_margin: float = Field(
-        0.4, ge=0, le=10,
+        0.3, ge=0, le=10,
         description="Hybrid: ... when that cluster beats the next best by at least this",
     )
     attach_max_views: int = Field(
         2, ge=0, le=1000, description="Hybrid: largest fragment attached that way (0: off)"
     )
+    attach_max_clash: float = Field(
+        1.0, ge=0, le=10,
+        description="Hybrid, learned evidence: ... unless one slot of the fragment clashes with "
+        "a cluster of that group by more than this many nats (a confident 'red' vs 'green')",
+    )
     remote_threshold: float = Field(
-        2.0, ge=-5, le=5,
+        1.75, ge=-5, le=5,
         description="Hybrid: combined score above which a peer's cluster merges with a local one",
     )
     remote_margin: float = Field(
