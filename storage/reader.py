@@ -259,6 +259,13 @@ class StoreReader:
             row = conn.execute("SELECT 1 FROM observations WHERE obs_id = ?", (obs_id,)).fetchone()
         return row is not None
 
+    def has_merge(self, origin: str, seq: int) -> bool:
+        """True when the merge record ``(origin, seq)`` is held (folded or kept apart)."""
+        with self._sql("has_merge") as conn:
+            row = conn.execute("SELECT 1 FROM merges WHERE origin = ? AND seq = ?",
+                               (origin, int(seq))).fetchone()
+        return row is not None
+
     def version_vector(self) -> dict[str, int]:
         """Origin robot -> highest event seq ever stored from it (observations and merges).
 

@@ -289,6 +289,7 @@ def test_a_merge_kept_apart_is_held_and_passed_on_but_folds_nothing(store: Store
     assert sorted(c.cluster_id for c in store.clusters()) == ["r1:a", "r1:b"]
     assert store.get_cluster("r1:b").cluster_id == "r1:b"  # type: ignore[union-attr]
     assert store.version_vector()["r9"] == 4  # held: not asked for again
+    assert store.has_merge("r9", 4) and not store.has_merge("r9", 5)
     assert store.merges_after({}, 10) == [refused]  # and offered to other peers
     store.commit(merges=[refused])  # the same record later: already held, still not applied
     assert len(store.clusters()) == 2

@@ -172,6 +172,10 @@ def test_a_merge_that_peers_evidence_refutes_travels_but_folds_nothing(
         assert len(partition(robot.identities())) == 2, robot.robot_id
         assert robot.status.snapshot()["counters"]["remote_kept_apart"] >= 1
         assert robot.store.version_vector() == a.store.version_vector()  # held: not asked again
+    counters = b.status.snapshot()["counters"]
+    b.sink.apply_remote([], [merge])  # forwarded again by another peer: held, not re-judged
+    assert b.status.snapshot()["counters"] == counters
+    assert len(partition(b.identities())) == 2
 
 
 def test_chunks_stay_under_the_bound_and_a_cut_sync_resumes(

@@ -70,7 +70,9 @@ class SwarmSink:
         self, groups: Sequence[RemoteGroup], merges: Sequence[MergeRecord]
     ) -> set[str]:
         """Fold one chunk's clusters (with their new members) and merge records into the engine,
-        and persist every decision in one store transaction.
+        and persist every decision in one store transaction. A merge record the store already
+        holds (two peers forwarded it) is skipped: it was judged when it first came, and judging
+        it again could fold here what the store keeps apart.
 
         Returns:
             Origins whose data was refused (embeddings of another size): nothing of theirs is
@@ -93,9 +95,9 @@ class SwarmSink:
             observations += [(o, assignment.cluster_id) for o in members]
             records.update((r.cluster_id, r) for r in assignment.changed)
             decided += assignment.merges
-        for merge in merges:
-            if merge.origin in refused:
-                continue
+        fresh = [m for m in merges if m.origin not in refused
+                 and not self._store.has_merge(m.origin, m.seq)]
+        for merge in fresh:
             update = self._engine.apply_merge(merge, now)
             records.update((r.cluster_id, r) for r in update.changed)
             if update.kept_apart:
@@ -107,7 +109,7 @@ class SwarmSink:
             kept_apart=kept_apart,
         )
         self._status.count("remote_observations", len(observations))
-        self._status.count("remote_merges", sum(m.origin not in refused for m in merges))
+        self._status.count("remote_merges", len(fresh))
         self._status.count("remote_kept_apart", len(kept_apart))
         return refused
 
