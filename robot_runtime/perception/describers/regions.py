@@ -29,7 +29,6 @@ Adapter module: cv2 for resizing and colour conversion.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from typing import Final
 
@@ -134,7 +133,7 @@ class BodyCrop:
         lab = self.pixels(band, skin=None)
         if lab.shape[0] == 0:
             return 0.0
-        return float((np.linalg.norm(lab - reference, axis=1) < delta_e).mean())
+        return float((colors.lab_distance(lab, reference) < delta_e).mean())
 
     def row_lightness(self, band: Band) -> np.ndarray:
         """Mean ``L*`` of each row of a band's clothed foreground: ``(rows,)`` (NaN if empty)."""
@@ -164,7 +163,7 @@ def prepare(crop: np.ndarray, white_balance: bool = False) -> BodyCrop:
     edge = max(1, width // 20)
     left = np.median(lab[:, :edge], axis=1, keepdims=True)
     right = np.median(lab[:, -edge:], axis=1, keepdims=True)
-    distance = np.minimum(np.linalg.norm(lab - left, axis=2), np.linalg.norm(lab - right, axis=2))
+    distance = np.minimum(colors.lab_distance(lab, left), colors.lab_distance(lab, right))
     generic_skin = colors.skin_like(lab.reshape(-1, 3)).reshape(lab.shape[:2])
     foreground = (distance > BACKGROUND_DELTA_E) | (generic_skin & (distance > SKIN_DELTA_E))
     foreground[:, :edge] = False
@@ -182,7 +181,7 @@ def prepare(crop: np.ndarray, white_balance: bool = False) -> BodyCrop:
         return body
     # A visible face gives this person's skin under this camera's colour cast: it replaces the
     # generic test, which misses pale skin under a cool or green cast.
-    skin = foreground & (np.linalg.norm(lab - reference, axis=2) < FACE_DELTA_E)
+    skin = foreground & (colors.lab_distance(lab, reference) < FACE_DELTA_E)
     return BodyCrop(lab=lab, foreground=foreground, skin=skin, top=top, bottom=bottom,
                     face=reference)
 
@@ -229,9 +228,9 @@ def garment_bottom(body: BodyCrop, upper: np.ndarray, lower: np.ndarray) -> floa
         return None
     rows, cols = body._slices(WAIST)
     lab = body.lab[rows, cols]
-    to_lower = np.linalg.norm(lab - lower, axis=2)
+    to_lower = colors.lab_distance(lab, lower)
     # Lower-like rather than not upper-like: an open jacket's inner layer is neither.
-    lower_like = (to_lower < np.linalg.norm(lab - upper, axis=2)) & (to_lower < 2 * SAME_DELTA_E)
+    lower_like = (to_lower < colors.lab_distance(lab, upper)) & (to_lower < 2 * SAME_DELTA_E)
     below = np.flatnonzero(lower_like.mean(axis=1) >= LOWER_ROW_SHARE)
     if below.size == 0:
         return None
@@ -255,7 +254,7 @@ def white_balanced(image: np.ndarray) -> np.ndarray:
 
 def lit_pixels(lab: np.ndarray, keep: float = 0.6) -> np.ndarray:
     """The brightest ``keep`` share of ``(N, 3)`` pixels: the lit side of a shaded garment."""
-    if lab.shape[0] < 8:
+    if lab.shape[0] < 8 or keep >= 1.0:  # keep 1: every pixel is at or above the minimum
         return lab
     threshold = np.quantile(lab[:, 0], 1.0 - keep)
     return lab[lab[:, 0] >= threshold]
@@ -287,7 +286,7 @@ def unlike_share(body: BodyCrop, band: Band, references: list[np.ndarray],
     lab = body.lab[rows, cols]
     unlike = np.ones(keep.shape, dtype=bool)
     for reference in references:
-        unlike &= np.linalg.norm(lab - reference, axis=2) > delta_e
+        unlike &= colors.lab_distance(lab, reference) > delta_e
     unlike &= keep
     if not by_row:
         total = int(keep.sum())
@@ -308,7 +307,7 @@ def lighter_share(body: BodyCrop, band: Band, reference: np.ndarray, delta_l: fl
     lab = body.pixels(band, skin=False)
     if lab.shape[0] == 0:
         return 0.0
-    near = np.linalg.norm(lab - reference, axis=1) < delta_e
+    near = colors.lab_distance(lab, reference) < delta_e
     lighter = lab[:, 0] > reference[0] + delta_l
     return float((near & lighter).mean())
 
@@ -328,16 +327,14 @@ def thin_band(body: BodyCrop, band: Band, upper: np.ndarray, lower: np.ndarray,
     counts = keep.sum(axis=1)
     if (counts >= 3).sum() < 6:
         return 0.0
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: too few pixels
-        medians = np.nanmedian(np.where(keep[:, :, None], body.lab[rows, cols], np.nan), axis=1)
+    medians = _row_medians(body.lab[rows, cols], keep, counts)
     medians[counts < 3] = np.nan
-    to_upper = np.linalg.norm(medians - upper, axis=1)
-    to_lower = np.linalg.norm(medians - lower, axis=1)
+    to_upper = colors.lab_distance(medians, upper)
+    to_lower = colors.lab_distance(medians, lower)
     # Rows where the two garments meet blur into a mix of both: measure from the segment.
     span = lower - upper
     along = np.clip((medians - upper) @ span / max(float(span @ span), 1e-6), 0.0, 1.0)
-    unlike = np.linalg.norm(medians - (upper + along[:, None] * span), axis=1)
+    unlike = colors.lab_distance(medians, upper + along[:, None] * span)
     n = unlike.shape[0]
     unlike = np.where(unlike >= delta_e, unlike, -np.inf)  # NaN and like rows end a run
     upper_rows = np.concatenate([[0], np.cumsum(to_upper < delta_e)])
@@ -358,6 +355,20 @@ def thin_band(body: BodyCrop, band: Band, upper: np.ndarray, lower: np.ndarray,
     return best
 
 
+def _row_medians(lab: np.ndarray, keep: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Median Lab of each row's kept pixels: ``(R, C, 3)``, ``(R, C)`` bool and its row sums
+    ``(R,)`` -> ``(R, 3)`` (NaN for an empty row).
+
+    The same numbers as ``np.nanmedian`` over the masked rows (the mean of the two middle values
+    for an even count), by one sort: NaN sorts last, so each row's kept values come first.
+    ``np.nanmedian`` takes a masked-array path per call, 7x slower on these small bands.
+    """
+    ordered = np.sort(np.where(keep[:, :, None], lab, np.nan), axis=1)
+    low = np.take_along_axis(ordered, (np.maximum(counts - 1, 0) // 2)[:, None, None], axis=1)
+    high = np.take_along_axis(ordered, (counts // 2)[:, None, None], axis=1)
+    return (low[:, 0] + high[:, 0]) / 2
+
+
 def hood_share(body: BodyCrop, top: np.ndarray, delta_e: float = SAME_DELTA_E) -> float:
     """Share of all pixels beside the lower head and the neck within ``delta_e`` of the top's
     ``(3,)`` Lab colour: a hood lying behind the neck sticks out on both sides of the head,
@@ -366,6 +377,6 @@ def hood_share(body: BodyCrop, top: np.ndarray, delta_e: float = SAME_DELTA_E) -
     shares = []
     for band in NECK_SIDES:
         rows, cols = body._slices(band)
-        near = np.linalg.norm(body.lab[rows, cols] - top, axis=2) < delta_e
+        near = colors.lab_distance(body.lab[rows, cols], top) < delta_e
         shares.append(float((near & body.foreground[rows, cols]).mean()) if near.size else 0.0)
     return max(shares)
