@@ -43,41 +43,52 @@ class PinholeCamera:
         self.pitch = math.radians(spec.pitch_deg)
         #: Row of the horizon (no roll: a horizontal line) [px].
         self.horizon_v = self.cy + self.focal_px * math.tan(self.pitch)
+        self._axes: tuple[float, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
 
     def pose_of(self, x: float, y: float, theta: float) -> CameraPose:
         """Camera pose of a robot at ``(x, y)`` [m] heading ``theta`` [rad]."""
         return CameraPose(x, y, self.spec.mount_height_m, theta)
 
     def axes(self, pose: CameraPose) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """World unit vectors ``forward``, ``left``, ``up`` of the camera, each shape (3,)."""
+        """World unit vectors ``forward``, ``left``, ``up`` of the camera, each shape (3,),
+        read-only (those of the last heading asked for are kept: a frame asks dozens of times).
+        """
+        if self._axes is not None and self._axes[0] == pose.theta:
+            return self._axes[1]
         ct, st = math.cos(pose.theta), math.sin(pose.theta)
         cp, sp = math.cos(self.pitch), math.sin(self.pitch)
-        forward = np.array([ct * cp, st * cp, sp])
-        left = np.array([-st, ct, 0.0])
-        up = np.array([-ct * sp, -st * sp, cp])
-        return forward, left, up
+        axes = (np.array([ct * cp, st * cp, sp]), np.array([-st, ct, 0.0]),
+                np.array([-ct * sp, -st * sp, cp]))
+        for axis in axes:
+            axis.flags.writeable = False
+        self._axes = (pose.theta, axes)
+        return axes
 
     def to_camera(self, pose: CameraPose, points: np.ndarray) -> np.ndarray:
         """World points (N, 3) [m] -> camera coordinates (N, 3): depth, left, up [m]."""
         forward, left, up = self.axes(pose)
         rel = np.asarray(points, dtype=np.float64) - np.array([pose.x, pose.y, pose.z])
-        return np.stack([rel @ forward, rel @ left, rel @ up], axis=-1)
+        cam = np.empty(rel.shape[:-1] + (3,))
+        cam[..., 0], cam[..., 1], cam[..., 2] = rel @ forward, rel @ left, rel @ up
+        return cam
 
     def camera_to_pixels(self, cam: np.ndarray) -> np.ndarray:
         """Camera coordinates (N, 3) with depth > 0 -> pixels (N, 2) ``(u, v)``."""
         depth = cam[:, 0]
-        u = self.cx - self.focal_px * cam[:, 1] / depth
-        v = self.cy - self.focal_px * cam[:, 2] / depth
-        return np.stack([u, v], axis=-1)
+        pixels = np.empty((cam.shape[0], 2))
+        pixels[:, 0] = self.cx - self.focal_px * cam[:, 1] / depth
+        pixels[:, 1] = self.cy - self.focal_px * cam[:, 2] / depth
+        return pixels
 
     def project(self, pose: CameraPose, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World points (N, 3) -> pixels (N, 2) and depths (N,) [m] (pixels invalid if depth<=0)."""
         cam = self.to_camera(pose, points)
         depth = cam[:, 0]
         safe = np.where(depth > 1e-9, depth, 1e-9)
-        u = self.cx - self.focal_px * cam[:, 1] / safe
-        v = self.cy - self.focal_px * cam[:, 2] / safe
-        return np.stack([u, v], axis=-1), depth
+        pixels = np.empty((cam.shape[0], 2))
+        pixels[:, 0] = self.cx - self.focal_px * cam[:, 1] / safe
+        pixels[:, 1] = self.cy - self.focal_px * cam[:, 2] / safe
+        return pixels, depth
 
     def ray_matrix(self, pose: CameraPose) -> np.ndarray:
         """3x3 ``M`` with ``M @ (u, v, 1)`` = world direction of the ray through pixel (u, v)."""

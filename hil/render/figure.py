@@ -221,26 +221,25 @@ class _Brush(GarmentDetails, HeadDetails, AccessoryDetails):
         if thick >= 6:
             cv2.line(self.canvas, pa, pb, colour, max(1, int(thick * 0.72)), AA, SHIFT)
 
-    def _capsule(self, a: tuple[float, float], b: tuple[float, float], ra: float, rb: float,
-                 colour: tuple[float, ...], end_disc: bool) -> None:
-        """Fill the hull of discs of radii ``ra``/``rb`` at ``a``/``b`` [px]: the disc at ``a``,
-        the one at ``b`` only if ``end_disc`` (a following segment draws it otherwise)."""
+    def _capsule(self, a: tuple[float, float], b: tuple[float, float],
+                 layers: tuple[tuple[float, float, tuple[float, ...]], ...],
+                 end_disc: bool) -> None:
+        """For each layer ``(ra, rb, colour)`` in turn, fill the hull of discs of radii
+        ``ra``/``rb`` at ``a``/``b`` [px]: the disc at ``a``, the one at ``b`` only if
+        ``end_disc`` (a following segment draws it). The layers share the segment's direction."""
         dx, dy = b[0] - a[0], b[1] - a[1]
         length = math.hypot(dx, dy)
-        if length > 1e-6:
-            nx, ny = -dy / length * ONE, dx / length * ONE
-            ax, ay, bx, by = a[0] * ONE, a[1] * ONE, b[0] * ONE, b[1] * ONE
-            quad = np.array(((ax + nx * ra, ay + ny * ra), (bx + nx * rb, by + ny * rb),
-                             (bx - nx * rb, by - ny * rb), (ax - nx * ra, ay - ny * ra)),
-                            np.int32)
-            cv2.fillConvexPoly(self.canvas, quad, colour, AA, SHIFT)
-        radius = int(ra * ONE)
-        cv2.circle(self.canvas, (int(a[0] * ONE), int(a[1] * ONE)),
-                   radius if radius > ONE // 2 else ONE // 2, colour, -1, AA, SHIFT)
-        if end_disc:
-            radius = int(rb * ONE)
-            cv2.circle(self.canvas, (int(b[0] * ONE), int(b[1] * ONE)),
-                       radius if radius > ONE // 2 else ONE // 2, colour, -1, AA, SHIFT)
+        nx, ny = (-dy / length * ONE, dx / length * ONE) if length > 1e-6 else (0.0, 0.0)
+        ax, ay, bx, by = a[0] * ONE, a[1] * ONE, b[0] * ONE, b[1] * ONE
+        start, end = (int(ax), int(ay)), (int(bx), int(by))
+        for ra, rb, colour in layers:
+            if length > 1e-6:
+                quad = np.array(((ax + nx * ra, ay + ny * ra), (bx + nx * rb, by + ny * rb),
+                                 (bx - nx * rb, by - ny * rb), (ax - nx * ra, ay - ny * ra)),
+                                np.int32)
+                cv2.fillConvexPoly(self.canvas, quad, colour, AA, SHIFT)
+            for centre, radius in ((start, int(ra * ONE)), (end, int(rb * ONE)))[:1 + end_disc]:
+                cv2.circle(self.canvas, centre, max(radius, ONE // 2), colour, -1, AA, SHIFT)
 
     def _tapered(self, joints: list[tuple[float, float, float]], widths: list[float],
                  colour: tuple[float, ...], rim: float = RIM) -> None:
@@ -266,8 +265,7 @@ class _Brush(GarmentDetails, HeadDetails, AccessoryDetails):
         last = len(points) - 2
         for k in range(last + 1):
             a, b, ra, rb = points[k], points[k + 1], radii[k], radii[k + 1]
-            self._capsule(a, b, ra, rb, dark, k == last)
-            self._capsule(a, b, ra * INNER, rb * INNER, colour, k == last)
+            self._capsule(a, b, ((ra, rb, dark), (ra * INNER, rb * INNER, colour)), k == last)
 
     def _body(self, levels: list[tuple[float, float, float]],
               colour: tuple[float, ...]) -> None:

@@ -27,25 +27,31 @@ class Footprint:
     low: float = field(init=False)  # angular interval, radians left of the optical axis
     high: float = field(init=False)
     distance: float = field(init=False)  # to the centroid [m]
+    #: ``polygon`` as Python floats: :func:`ray_entry`'s loop runs 4x faster on them than on
+    #: numpy scalars (the same double arithmetic).
+    vertices: list[list[float]] = field(init=False)
 
     def __post_init__(self) -> None:
+        self.vertices = self.polygon.tolist()
         angles = np.arctan2(self.polygon[:, 1], self.polygon[:, 0])
         self.low, self.high = float(angles.min()), float(angles.max())
         centre = self.polygon.mean(axis=0)
         self.distance = float(math.hypot(centre[0], centre[1]))
 
 
-def ray_entry(polygon: np.ndarray, angle: float) -> float:
-    """Distance [m] along the ray from the origin at ``angle`` to where it enters ``polygon``.
+def ray_entry(polygon: np.ndarray | list[list[float]], angle: float) -> float:
+    """Distance [m] along the ray from the origin at ``angle`` to where it enters ``polygon``
+    (N, 2), an array or its ``tolist()``.
 
     Returns ``inf`` when the ray misses.
     """
+    points = polygon.tolist() if isinstance(polygon, np.ndarray) else polygon
     dx, dy = math.cos(angle), math.sin(angle)
     best = math.inf
-    count = len(polygon)
+    count = len(points)
     for i in range(count):
-        ax, ay = polygon[i]
-        bx, by = polygon[(i + 1) % count]
+        ax, ay = points[i]
+        bx, by = points[(i + 1) % count]
         ex, ey = bx - ax, by - ay
         denom = dx * ey - dy * ex
         if abs(denom) < 1e-12:
@@ -63,7 +69,7 @@ def in_front(a: Footprint, b: Footprint) -> bool | None:
     if low >= high:
         return None
     angle = (low + high) / 2
-    ta, tb = ray_entry(a.polygon, angle), ray_entry(b.polygon, angle)
+    ta, tb = ray_entry(a.vertices, angle), ray_entry(b.vertices, angle)
     if math.isinf(ta) and math.isinf(tb):
         return a.distance < b.distance
     return bool(ta < tb)

@@ -10,6 +10,7 @@ ground truth; then the camera effects run (:mod:`hil.render.effects`). JPEG enco
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -247,9 +248,19 @@ def spec_half_width(camera: PinholeCamera) -> float:
     return camera.width / 2.0
 
 
-def _circle(depth: float, lateral: float, radius: float, sides: int) -> Footprint:
+@functools.cache
+def _unit_circle(sides: int) -> tuple[np.ndarray, np.ndarray]:
+    """Cosines and sines of ``sides`` angles round the circle (read-only: shared)."""
     angles = np.linspace(0, 2 * math.pi, sides, endpoint=False)
-    polygon = np.stack([depth + radius * np.cos(angles), lateral + radius * np.sin(angles)], axis=1)
+    cos, sin = np.cos(angles), np.sin(angles)
+    cos.flags.writeable = sin.flags.writeable = False
+    return cos, sin
+
+
+def _circle(depth: float, lateral: float, radius: float, sides: int) -> Footprint:
+    cos, sin = _unit_circle(sides)
+    polygon = np.empty((sides, 2))
+    polygon[:, 0], polygon[:, 1] = depth + radius * cos, lateral + radius * sin
     return Footprint(polygon)
 
 

@@ -39,17 +39,22 @@ class SolidPainter:
     def _faces(self, pose: CameraPose, faces: np.ndarray) -> list[np.ndarray | None]:
         """Project F quads (F, 4, 3) at once; per face (4|n, 2) int32 fixed-point pixels or None."""
         cam = self.camera.to_camera(pose, faces.reshape(-1, 3)).reshape(faces.shape)
+        front = (cam[:, :, 0] >= NEAR_M).all(axis=1)
+        # Faces wholly in front projected in one call (element-wise: the same numbers).
+        with np.errstate(divide="ignore", invalid="ignore"):  # behind-the-lens points unused
+            pixels = self.camera.camera_to_pixels(cam.reshape(-1, 3)).reshape(*faces.shape[:2], 2)
+        fixed = np.clip(pixels * ONE, -1e6, 1e6).astype(np.int32)
         out: list[np.ndarray | None] = []
-        front = cam[:, :, 0] >= NEAR_M
         for index in range(len(faces)):
-            quad = cam[index]
-            if not front[index].all():
-                quad = _clip_near(quad)
-                if quad is None:
-                    out.append(None)
-                    continue
-            pixels = self.camera.camera_to_pixels(quad)
-            out.append(np.clip(pixels * ONE, -1e6, 1e6).astype(np.int32))
+            if front[index]:
+                out.append(fixed[index])
+                continue
+            quad = _clip_near(cam[index])
+            if quad is None:
+                out.append(None)
+                continue
+            out.append(np.clip(self.camera.camera_to_pixels(quad) * ONE, -1e6, 1e6)
+                       .astype(np.int32))
         return out
 
     def _fill(self, image: np.ndarray, mask: np.ndarray, polygon: np.ndarray,
