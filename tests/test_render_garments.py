@@ -40,7 +40,7 @@ def _changed_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     ({"upper_type": "hoodie"}, (0.05, 0.25)),  # the hood: beside / behind the neck
     ({"upper_type": "shirt"}, (0.4, 0.55)),  # tucked in under a belt
     ({"upper_type": "jacket"}, (0.45, 0.62)),  # reaches over the hips
-    ({"lower_type": "jeans"}, (0.6, 0.85)),  # faded denim at the knees
+    ({"lower_type": "jeans"}, (0.6, 0.85)),  # denim: its wash, worn at the thighs and knees
 ])
 def test_look_alikes_differ_where_the_cue_is(garment: dict, rows: tuple[float, float],
                                              view: str) -> None:
@@ -51,18 +51,29 @@ def test_look_alikes_differ_where_the_cue_is(garment: dict, rows: tuple[float, f
     assert inside.size >= 3, (garment, view, changed)
 
 
-def test_trousers_and_jeans_keep_their_colour_at_the_seat() -> None:
-    """The fade starts below the seat: the pelvis, where the colour is named, is unchanged.
+def _rows_brightness(bgra: np.ndarray, lo: float, hi: float) -> float:
+    rows = bgra[int(lo * bgra.shape[0]):int(hi * bgra.shape[0])]
+    opaque = rows[:, :, 3] == 255
+    return float(rows[:, :, :3].astype(np.float32).mean(axis=2)[opaque].mean())
 
-    Compared where both paintings are opaque: jeans are a little slimmer than trousers, so the
-    legs' outlines differ by a pixel (no longer behind the hands), which is no change of colour."""
-    trousers, jeans = _paint(BASE, "front"), _paint(_with(lower_type="jeans"), "front")
-    rows = slice(int(0.5 * trousers.shape[0]), int(0.56 * trousers.shape[0]))
-    a, b = trousers[rows].astype(np.int16), jeans[rows].astype(np.int16)
-    both = (a[:, :, 3] == 255) & (b[:, :, 3] == 255)
-    diff = np.abs(a[:, :, :3] - b[:, :, :3]).max(axis=2)
-    assert both.mean() > 0.3  # the seat is in these rows
-    assert (diff[both] > 40).mean() < 0.01
+
+@pytest.mark.parametrize("view", ["front", "back"])
+def test_jeans_wear_broadly_at_the_knees_trousers_are_even(view: str) -> None:
+    """Denim in one wash painted as jeans and as trousers: the jeans are lighter over the lower
+    thighs and knees than on the shins (worn indigo), the trousers are not; the seat, where
+    the fading has not reached, keeps the wash's colour."""
+    jeans_look = make_appearance(_with(lower_type="jeans"), np.random.default_rng(5))
+    trousers_look = dataclasses.replace(jeans_look, attributes=_with(lower_type="trousers"))
+    painter = FigurePainter(np.random.default_rng(0))
+    jeans, trousers = (painter.paint(look, VIEWS[view], 0.0, 0.0, 120.0, 1.0).bgra
+                       for look in (jeans_look, trousers_look))
+
+    def wear(bgra: np.ndarray) -> float:  # knees over shins
+        return _rows_brightness(bgra, 0.62, 0.72) / _rows_brightness(bgra, 0.8, 0.88)
+
+    assert wear(jeans) > wear(trousers) + 0.05
+    seat = (_rows_brightness(jeans, 0.5, 0.56), _rows_brightness(trousers, 0.5, 0.56))
+    assert abs(seat[0] - seat[1]) < 0.05 * seat[1]
 
 
 @pytest.mark.parametrize(("upper", "lower"), [

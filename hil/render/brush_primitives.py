@@ -17,6 +17,8 @@ class BrushPrimitives:
     canvas: np.ndarray
     pose: Any
     scale: float
+    ox: float  # the canvas pixel under the feet [px]
+    oy: float
     light: float
     a: Appearance
 

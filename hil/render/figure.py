@@ -332,10 +332,10 @@ class _Brush(GarmentDetails, HeadDetails, AccessoryDetails):
         leg_colour = self.lower if covered else self.skin
         top, at_knee, calf_w, at_ankle = LEG_M[self.lower_type if covered else "bare"]  # type: ignore[index]
         calf = tuple(knee[i] + 0.3 * (ankle[i] - knee[i]) for i in range(3))
-        self._tapered([hip, knee, calf, ankle], [top, at_knee, calf_w, at_ankle],  # type: ignore[list-item]
-                      leg_colour)
+        joints, widths = [hip, knee, calf, ankle], [top, at_knee, calf_w, at_ankle]
+        self._tapered(joints, widths, leg_colour)  # type: ignore[arg-type]
         if self.lower_type == "jeans":
-            self._denim_fade(hip, knee, ankle)
+            self._denim(joints, widths)  # type: ignore[arg-type]
         if self.lower_type == "shorts":
             mid = tuple(hip[i] + 0.55 * (knee[i] - hip[i]) for i in range(3))
             self._tapered([hip, mid], [0.17, 0.15], self.lower)  # type: ignore[list-item]

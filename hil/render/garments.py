@@ -10,7 +10,8 @@ Real garments of the same colour differ in visible ways, and the figures carry t
   behind), a rim round the neck, a kangaroo pocket and drawstrings;
 - jackets reach over the hips and, seen from the front, are open over a contrasting inner layer
   between darker lapels;
-- jeans have a faded streak down the lower thigh, knee and upper shin; trousers are plain.
+- jeans are denim (:mod:`hil.render.denim`): an indigo, black or gray wash, lighter where
+  thighs and knees wear, a fine twill grain, ochre seams; trousers are smooth, even cloth.
 
 :class:`GarmentDetails` is a mixin of the figure brush (:mod:`hil.render.figure`): it draws with
 the brush's primitives on the brush's canvas.
@@ -24,14 +25,13 @@ import cv2
 import numpy as np
 
 from hil.render.brush_primitives import BrushPrimitives
+from hil.render.denim import paint_denim_leg
 from robot_runtime.perception.colors import rgb_to_lab
 
 SHIFT = 4  # cv2 fractional bits, as hil.render.figure
 AA = cv2.LINE_AA
 #: Belt leathers (sRGB): each shirt gets the one standing out most from both garments.
 BELTS = ((40, 28, 20), (150, 100, 55), (20, 20, 22))
-#: Faded denim: brightness gain, share of grey mixed in, streak width [m].
-FADE_GAIN, FADE_GREY, FADE_WIDTH_M = 1.5, 0.45, 0.07
 #: Where each top ends [share of the height]: shirts are tucked in, jackets reach over the hips.
 TOP_BOTTOM = {"shirt": 0.515, "sweater": 0.5, "t-shirt": 0.5, "hoodie": 0.5, "jacket": 0.445}
 
@@ -57,18 +57,14 @@ class GarmentDetails(BrushPrimitives):
     upper: tuple[float, float, float, float]
     lower: tuple[float, float, float, float]
 
-    def _denim_fade(self, hip: tuple[float, float, float], knee: tuple[float, float, float],
-                    ankle: tuple[float, float, float]) -> None:
-        """Worn denim: a lighter, greyer streak down the lower thigh, knee and upper shin.
-
-        It starts below the seat (the pelvis keeps the jeans' own colour, which names them).
-        """
-        start = tuple(hip[i] + 0.55 * (knee[i] - hip[i]) for i in range(3))
-        end = tuple(knee[i] + 0.45 * (ankle[i] - knee[i]) for i in range(3))
-        faded = tuple(min(255.0, (1 - FADE_GREY) * c * FADE_GAIN + FADE_GREY * 150.0 * self.light)
-                      for c in self.lower[:3]) + (255.0,)
-        thick = max(1, int(round(FADE_WIDTH_M * self.scale)))
-        cv2.line(self.canvas, self._pt(start), self._pt(end), faded, thick, AA, SHIFT)  # type: ignore[arg-type]
+    def _denim(self, joints: list[tuple[float, float, float]], widths: list[float]) -> None:
+        """Real denim on a jeans leg painted through ``joints`` [m], ``widths`` [m] wide:
+        wear over the thighs and knees, the twill's grain, ochre seams (:mod:`.denim`)."""
+        right0, right1 = self.pose.right
+        points = [(self.ox + (x * right0 + y * right1) * self.scale, self.oy - z * self.scale)
+                  for x, y, z in joints]
+        paint_denim_leg(self.canvas, points, [w * self.scale / 2 for w in widths], self.light,
+                        self.pose.cam[1])
 
     def _shade(self, factor: float) -> tuple[float, ...]:
         return tuple(min(255.0, c * factor) for c in self.upper[:3]) + (255.0,)

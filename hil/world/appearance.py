@@ -31,7 +31,20 @@ LOWER_COLORS = {"black": 30, "navy": 18, "blue": 18, "gray": 12, "beige": 10, "b
                 "white": 3, "green": 1, "red": 1, "purple": 1}
 SHOE_COLORS = {"black": 38, "white": 28, "gray": 10, "brown": 12, "beige": 4, "navy": 4,
                "red": 2, "blue": 2}
+#: Trousers (chinos, slacks, suit trousers) in their own common colours: few are blue.
+TROUSERS_COLORS = {"black": 32, "navy": 20, "gray": 18, "beige": 13, "brown": 8, "blue": 5,
+                   "white": 2, "green": 1, "red": 1}
 JEANS_COLORS = {"blue": 50, "navy": 25, "black": 20, "gray": 5}
+#: Denim washes (sRGB) by colour name: indigo from light stone wash to dark rinse and raw
+#: denim, black and gray denim. Denim blue is a dull, grayish indigo (CIELAB chroma ~20-35),
+#: not the saturated blue of dyed cotton; people call the light and mid washes blue and the
+#: darkest navy. :mod:`hil.render.denim` paints the wear, grain and seams.
+DENIM_WASHES: dict[str, tuple[RGB, ...]] = {
+    "blue": ((125, 150, 185), (95, 122, 165), (72, 100, 148), (55, 80, 128)),
+    "navy": ((40, 50, 85), (30, 38, 68)),
+    "black": ((40, 40, 46), (55, 55, 62)),
+    "gray": ((110, 112, 120), (88, 90, 97)),
+}
 UPPER_TYPES = {"woman": {"t-shirt": 30, "shirt": 18, "hoodie": 8, "sweater": 15, "jacket": 14,
                          "dress": 15},
                "man": {"t-shirt": 33, "shirt": 25, "hoodie": 12, "sweater": 14, "jacket": 16}}
@@ -58,7 +71,9 @@ def random_attributes(rng: np.random.Generator) -> PersonAttributes:
         lower_type, lower_color = "skirt", upper_color
     else:
         lower_type = _choice(rng, LOWER_TYPES[presentation])
-        lower_color = _choice(rng, JEANS_COLORS if lower_type == "jeans" else LOWER_COLORS)
+        colours = {"jeans": JEANS_COLORS, "trousers": TROUSERS_COLORS}.get(lower_type,
+                                                                           LOWER_COLORS)
+        lower_color = _choice(rng, colours)
     sleeves = {"t-shirt": "short", "hoodie": "long", "sweater": "long", "jacket": "long"}.get(
         upper_type, "long" if rng.random() < 0.6 else "short")
     pattern = ("striped" if upper_type in ("t-shirt", "shirt", "sweater") and rng.random() < 0.1
@@ -178,6 +193,23 @@ def garment_rgb(name: str, rng: np.random.Generator, jitter: int = 14) -> RGB:
     return (int(base[0]), int(base[1]), int(base[2]))
 
 
+def denim_rgb(name: str, rng: np.random.Generator, jitter: int = 8) -> RGB:
+    """A denim wash of the named jeans colour (:data:`DENIM_WASHES`), a little varied. Not
+    checked against the palette: a mid-blue wash is nearest the palette's navy, yet blue is
+    what people call it (and what a describer should say)."""
+    washes = DENIM_WASHES[name]
+    return _tone(washes[int(rng.integers(len(washes)))], rng, jitter)
+
+
+def _lower_rgb(attrs: PersonAttributes, upper: RGB, rng: np.random.Generator) -> RGB:
+    """The lower garment's colour: the dress's, a denim wash for jeans, else a shade."""
+    if attrs.upper_type == "dress":
+        return upper
+    if attrs.lower_type == "jeans" and attrs.lower_color in DENIM_WASHES:
+        return denim_rgb(attrs.lower_color, rng)
+    return garment_rgb(attrs.lower_color or "black", rng)
+
+
 def _tone(base: tuple[int, int, int], rng: np.random.Generator, jitter: int) -> RGB:
     shade = np.clip(np.array(base) + rng.integers(-jitter, jitter + 1, size=3), 0, 255)
     return (int(shade[0]), int(shade[1]), int(shade[2]))
@@ -202,6 +234,6 @@ def make_appearance(attrs: PersonAttributes, rng: np.random.Generator) -> Appear
         skin_rgb=_tone(SKIN_RGB[attrs.skin_tone], rng, 10),
         hair_rgb=_tone(HAIR_RGB[attrs.hair_color], rng, 10),
         upper_rgb=upper, stripe_rgb=stripe,
-        lower_rgb=upper if attrs.upper_type == "dress" else garment_rgb(attrs.lower_color, rng),
+        lower_rgb=_lower_rgb(attrs, upper, rng),
         shoes_rgb=garment_rgb(attrs.shoes_color, rng), accessory_rgb=accessory,
     )
