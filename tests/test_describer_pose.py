@@ -98,13 +98,17 @@ def _painted(garments: dict[str, tuple[int, int, int]], skin_parts: set[str]) ->
 
 
 RED, BLUE, BLACK = (190, 30, 35), (40, 90, 200), (25, 25, 28)
+DENIM = (72, 100, 148)  # a mid-wash indigo: dull blue
 
 
 @pytest.mark.parametrize(("garments", "skin", "expected"), [
-    ({"torso": RED, "upper_arms": RED, "forearms": RED, "hips": BLUE, "thighs": BLUE,
-      "knees": BLUE, "shins": BLUE, "feet": BLACK}, set(),
+    ({"torso": RED, "upper_arms": RED, "forearms": RED, "hips": DENIM, "thighs": DENIM,
+      "knees": DENIM, "shins": DENIM, "feet": BLACK}, set(),
      {"upper_color": "red", "sleeves": "long", "lower_color": "blue", "lower_type": "jeans",
       "shoes_color": "black"}),
+    ({"torso": RED, "upper_arms": RED, "forearms": RED, "hips": BLUE, "thighs": BLUE,
+      "knees": BLUE, "shins": BLUE}, set(),  # saturated blue cloth: dyed trousers, not denim
+     {"lower_color": "blue", "lower_type": "trousers"}),
     ({"torso": RED, "upper_arms": RED, "hips": BLACK, "thighs": BLACK, "feet": BLACK},
      {"forearms", "knees", "shins"},
      {"upper_color": "red", "sleeves": "short", "upper_type": "t-shirt", "lower_color": "black",

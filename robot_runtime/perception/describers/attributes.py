@@ -8,9 +8,10 @@ Two ways to find the body parts:
   confidence is high enough (:mod:`.seen`, :mod:`.parts_crop`, :mod:`..body_parts`);
 - without one (``pose = "none"``): fixed bands of a standing full-body box (:mod:`.regions`)
   and the decisions below, kept for machines without the pose model. They were tuned on the HIL
-  renderer and read some of its drawing conventions (a belt means a shirt, a faded knee streak
-  jeans, a hem at 0.51 of the height a jacket), so they describe real people poorly
-  (docs/results.md, issue 12); the pose path reads none of them.
+  renderer and read some of its drawing conventions (a belt means a shirt, a hem at 0.51 of
+  the height a jacket), so they describe real people poorly (docs/results.md,
+  issue 12); the pose path reads none of them. Jeans are told from trousers on both paths by
+  what real denim shows (:mod:`.denim`), no longer by the renderer's old knee streak.
 
 Band decisions:
 
@@ -19,8 +20,8 @@ Band decisions:
 - sleeves: the top's colour is much narrower at the forearms than at the upper arms when the
   forearms are bare;
 - lower type: shins unlike the lower garment are bare legs, bare thighs too make shorts, else a
-  skirt; covered legs in a denim colour with a faded streak at the knees are jeans, else
-  trousers;
+  skirt; covered legs are jeans when their colour and wear say denim (:mod:`.denim`: a dull
+  indigo, knees lighter than the shins), else trousers;
 - upper type: a skirt in the top's colour is a dress; the top's colour beside the head is a
   hood; a thin band unlike both garments at the waist is a belt over a tucked-in shirt; short
   sleeves are a t-shirt; a top ending low over the hips, or open at the chest, a jacket;
@@ -45,7 +46,7 @@ from typing import Final
 import numpy as np
 
 from robot_runtime.perception import colors
-from robot_runtime.perception.describers import parts_crop, regions, seen
+from robot_runtime.perception.describers import denim, parts_crop, regions, seen
 from robot_runtime.perception.describers.phrasing import Phraser
 from robot_runtime.ports import PoseModel
 from tdsp_core.attributes import PersonAttributes
@@ -71,9 +72,8 @@ HOOD_SHARE: Final[float] = 0.4  # share beside the head in the top colour above 
 BELT_DELTA_E: Final[float] = 25.0  # a thin waist band this unlike both garments: a belt
 FRONT_OPENING: Final[float] = 0.6  # chest-centre share unlike the top: an open jacket
 LIT_SHARE: Final[float] = 1.0  # share of a region's brightest pixels that name its colour
-#: Colours jeans come in (a beige or brown faded pair is rare: those are trousers).
-DENIM: Final[frozenset[str]] = frozenset({"blue", "navy", "black", "gray"})
-DENIM_FADE: Final[float] = 0.2  # knee share lighter than the garment above which: jeans
+LEG_DELTA_E: Final[float] = 30.0  # knee and shin pixels this near the lower colour: its cloth
+MIN_LEG_PIXELS: Final[int] = 12
 #: Band-path evidence at which a target slot's confidence is 0.5 (stated with the default
 #: ``min_slot_confidence``) and 1.0: calibrated on HIL tuning seeds 1001-1009 (odd) so that the
 #: least sure quarter of each slot is left out (docs/results.md, issue 12).
@@ -81,6 +81,7 @@ UPPER_SHARE_CUT: Final[tuple[float, float]] = (0.55, 0.9)  # the colour's vote s
 LOWER_SHARE_CUT: Final[tuple[float, float]] = (0.6, 0.9)
 SLEEVE_EVIDENCE_CUT: Final[tuple[float, float]] = (0.17, 0.5)  # see :func:`_sleeve_evidence`
 LOWER_TYPE_EVIDENCE_CUT: Final[tuple[float, float]] = (0.23, 0.5)  # :func:`_lower_type_evidence`
+DENIM_MARGIN: Final[float] = 0.3  # denim evidence -> a lower-type margin (its cues' scale)
 
 
 @dataclass(frozen=True, slots=True)
@@ -109,7 +110,7 @@ class BodyFeatures:
     hood: float = 0.0  # share beside the neck and head in the top's colour
     belt: float = 0.0  # largest share of a two-row band at the waist unlike both garments
     front_opening: float = 0.0  # share of the chest centre unlike the top
-    denim_fade: float = 0.0  # share of the knees lighter than the lower garment
+    denim: float = 0.0  # signed denim evidence of covered legs (> 0: jeans), :mod:`.denim`
 
 
 def _name(lab: np.ndarray, min_pixels: int = 12) -> tuple[str | None, float, np.ndarray | None]:
@@ -133,6 +134,22 @@ def _striped_base(lab: np.ndarray, name: str | None) -> str | None:
     return name
 
 
+def _denim_evidence(body: regions.BodyCrop, lower_lab: np.ndarray) -> float:
+    """:func:`.denim.evidence` of the knee and shin bands' cloth (pixels near the lower
+    garment's colour: not floor, not skin); the colour alone when the shins show too little."""
+    def cloth(band: regions.Band) -> np.ndarray:
+        lab = body.garment(band)
+        return lab[np.linalg.norm(lab - lower_lab, axis=1) < LEG_DELTA_E]
+
+    knees, shins = cloth(regions.KNEES), cloth(regions.SHINS)
+    if shins.shape[0] < MIN_LEG_PIXELS:
+        return denim.evidence(lower_lab, None)
+    shin_lab = np.median(shins, axis=0)
+    fade = (float(np.median(knees[:, 0]) - shin_lab[0]) if knees.shape[0] >= MIN_LEG_PIXELS
+            else None)
+    return denim.evidence(shin_lab, fade)
+
+
 def measure(body: regions.BodyCrop) -> BodyFeatures:
     """Every measurement the decisions need, from a prepared crop."""
     torso = body.garment(regions.TORSO)
@@ -140,7 +157,10 @@ def measure(body: regions.BodyCrop) -> BodyFeatures:
     is_striped = regions.striped(body)
     if is_striped and torso.shape[0]:
         upper_color = _striped_base(torso, upper_color)
-    lower_color, lower_share, lower_lab = _name(body.garment(regions.PELVIS))
+    pelvis = body.garment(regions.PELVIS)
+    lower_color, lower_share, lower_lab = _name(pelvis)
+    if lower_color is not None:  # named as people name colours: a mid-blue denim is blue
+        lower_color, lower_share = colors.name_garment(regions.lit_pixels(pelvis, LIT_SHARE))
     shoes_color, _, _ = _name(body.pixels(regions.FEET, skin=None), min_pixels=6)
     crown = body.pixels(regions.CROWN, skin=False)
     hair_color, hair_share = colors.name_hair(regions.lit_pixels(crown, 0.8))
@@ -161,7 +181,7 @@ def measure(body: regions.BodyCrop) -> BodyFeatures:
         upper_arms = regions.colour_width(body, regions.UPPER_ARMS_ROWS, index)
         forearms = regions.colour_width(body, regions.FOREARMS_ROWS, index)
         sleeve_ratio = forearms / max(upper_arms, 1e-3)
-    hood = belt = opening = fade = 0.0
+    hood = belt = opening = denim_score = 0.0
     if torso.shape[0] >= 12:
         # The whole torso band's colour: the chest centre may be a jacket's inner layer.
         top_lab = np.median(torso, axis=0)
@@ -173,7 +193,7 @@ def measure(body: regions.BodyCrop) -> BodyFeatures:
             if upper_color is not None:
                 bottom = regions.garment_bottom(body, top_lab, lower_lab)
     if lower_lab is not None:
-        fade = regions.lighter_share(body, regions.KNEES, lower_lab)
+        denim_score = _denim_evidence(body, lower_lab)
     shin_bare = thigh_bare = 0.0
     if lower_lab is not None:
         shin_bare = 1.0 - body.share_near(regions.SHINS, lower_lab, 20.0)
@@ -187,7 +207,7 @@ def measure(body: regions.BodyCrop) -> BodyFeatures:
         shin_skin=body.skin_share(regions.SHINS),
         skirt_fill=skirt_fill, striped=is_striped, sleeve_ratio=sleeve_ratio,
         shin_bare=shin_bare, thigh_bare=thigh_bare, garment_bottom=bottom, hood=hood,
-        belt=belt, front_opening=opening, denim_fade=fade,
+        belt=belt, front_opening=opening, denim=denim_score,
     )
 
 
@@ -228,9 +248,7 @@ def _lower_type_evidence(f: BodyFeatures, lower_type: str) -> float:
     if lower_type in ("shorts", "skirt"):
         margin = 2.0 * min(f.shin_bare - SHIN_BARE, abs(f.thigh_bare - SHORTS_THIGH_BARE))
     else:
-        margin = SHIN_BARE - f.shin_bare
-        if f.lower_color in DENIM:
-            margin = min(margin, abs(f.denim_fade - DENIM_FADE))
+        margin = min(SHIN_BARE - f.shin_bare, DENIM_MARGIN * abs(f.denim))
     return margin + 0.2 * f.lower_share
 
 
@@ -268,8 +286,7 @@ def decide(features: BodyFeatures, skin_tone: str | None) -> PersonAttributes:
         if f.shin_bare > SHIN_BARE:
             lower_type = "shorts" if f.thigh_bare > SHORTS_THIGH_BARE else "skirt"
         else:
-            denim = f.lower_color in DENIM and f.denim_fade > DENIM_FADE
-            lower_type = "jeans" if denim else "trousers"
+            lower_type = "jeans" if f.denim > 0 else "trousers"
     presentation = None
     if hair_length == "long" or lower_type == "skirt":
         presentation = "woman"

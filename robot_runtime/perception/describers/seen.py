@@ -9,8 +9,9 @@ all. The cues are those of real garments:
   (:func:`robot_runtime.perception.colors.name_garment`);
 - sleeves: the share of skin between elbow and wrist;
 - lower garment: skin on the shins (bare legs) and thighs; a skirt fills the gap between the
-  thighs with fabric where shorts and trousers leave background; covered legs in blue denim
-  colours are jeans, other colours trousers;
+  thighs with fabric where shorts and trousers leave background; covered legs are jeans or
+  trousers by denim's dull indigo colour and its wear, lighter at the knees than on the shins
+  (:mod:`.denim`);
 - a dress: a skirt in the top's colour (one garment over torso and hips);
 - hair: non-skin pixels of the head disc; long when hair-coloured pixels fall beside the neck;
 - presentation: only a skirt or a dress counts as strong evidence (long hair alone does not).
@@ -28,6 +29,7 @@ import numpy as np
 
 from robot_runtime.perception import colors
 from robot_runtime.perception.body_parts import LEFT_EYE, NOSE, RIGHT_EYE, Parts
+from robot_runtime.perception.describers import denim
 from tdsp_core.attributes import PersonAttributes
 
 PERSON: Final[float] = 0.5  # mask probability above which a pixel is the person's
@@ -42,7 +44,6 @@ SKIRT_GAP: Final[float] = 0.7  # person share of the thigh gap above which: a sk
 SHORTS_GAP: Final[float] = 0.3  # ... below which: shorts
 LONG_HAIR: Final[float] = 0.3  # hair share beside the neck above which hair is long
 SHORT_HAIR: Final[float] = 0.1  # ... below which it is short
-DENIM: Final[frozenset[str]] = frozenset({"blue", "navy"})
 SLEEVE_DELTA_E: Final[float] = 20.0  # forearm pixels this close to the top's colour: its sleeve
 #: Forearm share like the top above which short sleeves (skin) are doubtful: a sleeve is the
 #: top's own fabric (tuned on HIL seeds 1001-1009, odd; the converse test on long sleeves
@@ -218,10 +219,15 @@ def _lower_type(crop: Crop, lower_color: str | None) -> tuple[str, float] | None
     if knees is None:
         return None
     if knees <= COVERED_SKIN and shins is not None and shins <= COVERED_SKIN:
-        confidence = 0.6 + 0.4 * _ramp(max(knees, shins), COVERED_SKIN, 0.0)
-        if lower_color in DENIM:
-            return "jeans", confidence * 0.9
-        return "trousers", confidence * 0.8
+        covered = 0.6 + 0.4 * _ramp(max(knees, shins), COVERED_SKIN, 0.0)
+        knee_pixels, shin_pixels = _garment(crop, "knees"), _garment(crop, "shins")
+        if shin_pixels.shape[0] < MIN_PART_PIXELS:
+            return None
+        shin_lab = np.median(shin_pixels, axis=0)
+        fade = (float(np.median(knee_pixels[:, 0]) - shin_lab[0])
+                if knee_pixels.shape[0] >= MIN_PART_PIXELS else None)
+        value, confidence = denim.lower_type(shin_lab, fade)
+        return value, min(covered, confidence)
     legs_bare = max(knees, shins or 0.0)
     if legs_bare < BARE_SKIN:
         return None
