@@ -34,7 +34,11 @@ from tdsp_core.attributes import PersonAttributes
 #: band path named the lower garment by hue and told jeans by denim's colour and wear, 262
 #: crops, every slot stated: 0.920 / 0.748 / 0.718 / 0.779 (measured, not tuned on this seed):
 #: lower colour's floor 0.88 -> 0.72, lower type's 0.77 -> 0.75 (docs/results.md, issue 12).
-FLOORS = {"upper_color": 0.9, "lower_color": 0.72, "upper_type": 0.68, "lower_type": 0.75}
+#: After the band path named the lower colour on the crop white-balanced on its background,
+#: with a higher chroma gate for dark pixels (black legs no longer red or purple): 0.920 /
+#: 0.851 / 0.718 / 0.779, so lower colour's floor 0.72 -> 0.83 (still under the 0.88 of the
+#: knee-streak renderer) and lower type's back to 0.77.
+FLOORS = {"upper_color": 0.9, "lower_color": 0.83, "upper_type": 0.68, "lower_type": 0.77}
 
 
 @pytest.fixture(scope="module")

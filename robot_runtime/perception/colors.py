@@ -14,6 +14,7 @@ Garments measured on body parts (the pose describer, :mod:`.describers.seen`) ar
 not the distance to a palette the HIL world also renders from.
 
 Adapter module: uses cv2 for the colour conversion.
+The light's colour is discounted first by :func:`white_balance` (both describer paths).
 """
 
 from __future__ import annotations
@@ -39,6 +40,19 @@ SKIN_HUE: Final[tuple[float, float]] = (15.0, 85.0)
 SKIN_RATIO: Final[tuple[float, float]] = (0.07, 0.75)
 #: Weight of ``L*`` in colour distances (1: plain CIE76, the world's own naming rule).
 L_WEIGHT: Final[float] = 1.0
+#: White balance on the background around a person (:func:`white_balance`).
+MIN_BACKGROUND_PIXELS: Final[int] = 200  # fewer: no white balance
+MAX_WB_GAIN: Final[float] = 1.3  # per-channel gain limit either way (camera casts reach 25 %)
+#: Share of the estimated cast that is removed (gains raised to this power): a background is
+#: seldom truly gray (warm walls, a tinted floor), so a full gray-world correction paints the
+#: garments in the background's complementary colour; chromatic adaptation in vision is
+#: incomplete too (CIECAM02's degree of adaptation). 0.5 was best of 0.35-1.0 on HIL tuning
+#: seeds 1001-1009 (odd), the real set unchanged (the pose describer).
+ADAPTATION: Final[float] = 0.5
+#: Minkowski norm of the background pixels estimating the light (1: gray world, large: the
+#: brightest pixels): 3 weighs lit wall and floor more than shadows.
+LIGHT_NORM: Final[float] = 3.0
+MAX_BACKGROUND_CHROMA: Final[float] = 25.0  # a more colourful background (grass) is not gray
 
 
 def to_lab(bgr: np.ndarray) -> np.ndarray:
@@ -47,6 +61,30 @@ def to_lab(bgr: np.ndarray) -> np.ndarray:
     flat = np.ascontiguousarray(bgr.reshape(-1, 1, 3), dtype=np.uint8)
     lab = cv2.cvtColor(flat.astype(np.float32) * (1.0 / 255.0), cv2.COLOR_BGR2Lab)
     return lab.reshape(shape).astype(np.float32)
+
+
+def white_balance(image: np.ndarray, background: np.ndarray) -> np.ndarray:
+    """Discount the light's colour, estimated on the background around a person.
+
+    Gains from the background pixels (their ``LIGHT_NORM`` Minkowski mean per channel), green
+    fixed, clamped to ``MAX_WB_GAIN`` and applied to the power ``ADAPTATION``; none when the
+    background is itself coloured (``MAX_BACKGROUND_CHROMA``) or too small.
+
+    Args:
+        image: ``(H, W, 3)`` uint8 BGR; background: ``(H, W)`` bool.
+
+    Returns:
+        ``(H, W, 3)`` uint8 BGR (``image`` itself when nothing is corrected).
+    """
+    pixels = image[background].astype(np.float32)
+    if pixels.shape[0] < MIN_BACKGROUND_PIXELS:
+        return image
+    mean = np.maximum((pixels**LIGHT_NORM).mean(axis=0) ** (1.0 / LIGHT_NORM), 8.0)
+    tint = to_lab(mean.astype(np.uint8)[None, :])[0]
+    if float(np.hypot(tint[1], tint[2])) > MAX_BACKGROUND_CHROMA:
+        return image  # a coloured background (grass, a painted wall) is no gray reference
+    gains = np.clip(mean[1] / mean, 1.0 / MAX_WB_GAIN, MAX_WB_GAIN) ** ADAPTATION
+    return np.clip(image.astype(np.float32) * gains, 0, 255).astype(np.uint8)
 
 
 def rgb_to_lab(rgb: tuple[int, int, int]) -> np.ndarray:
@@ -163,11 +201,13 @@ GARMENT_NAVY_L: Final[float] = 25.0
 YELLOW_GREEN_HUE: Final[float] = 119.0
 
 
-def classify_garment_pixels(lab: np.ndarray) -> np.ndarray:
+def classify_garment_pixels(lab: np.ndarray, dark_chroma: float = 0.0) -> np.ndarray:
     """Name every pixel a garment colour: ``(N, 3)`` Lab -> ``(N,)`` indices into ``COLORS``.
 
     Neutral pixels (chroma below ``GARMENT_NEUTRAL_CHROMA``, or below 12 % of ``L*`` for light
-    pixels, whose chroma a slight cast inflates) are black / gray / white by lightness. Others
+    pixels, whose chroma a slight cast inflates) are black / gray / white by lightness; with
+    ``dark_chroma`` the chroma gate rises by that much per ``L*`` below ``GARMENT_NAVY_L``
+    (a black garment's shadows keep a cast's tint at a hue that means nothing there). Others
     by hue: pink-red-orange-yellow-green-blue-purple around the circle, with lightness and
     chroma splitting red/pink, orange/brown/beige, yellow/beige and blue/navy. Yellow ends at
     ``YELLOW_GREEN_HUE``: a pale yellow or beige shirt under a slightly green light is not green.
@@ -178,7 +218,8 @@ def classify_garment_pixels(lab: np.ndarray) -> np.ndarray:
     hue = np.degrees(np.arctan2(b, a)) % 360.0
     index = {name: i for i, name in enumerate(COLORS)}
     out = np.full(lab.shape[0], index["gray"], dtype=np.int64)
-    neutral = (chroma < GARMENT_NEUTRAL_CHROMA) | (chroma < 0.12 * light)
+    gate = GARMENT_NEUTRAL_CHROMA + dark_chroma * np.maximum(0.0, GARMENT_NAVY_L - light)
+    neutral = (chroma < gate) | (chroma < 0.12 * light)
     out[neutral & (light < GARMENT_BLACK_L)] = index["black"]
     out[neutral & (light > GARMENT_WHITE_L)] = index["white"]
     chromatic = ~neutral
@@ -206,19 +247,21 @@ def classify_garment_pixels(lab: np.ndarray) -> np.ndarray:
     return out
 
 
-def name_garment(lab: np.ndarray, min_pixels: int = 12) -> tuple[str | None, float]:
+def name_garment(lab: np.ndarray, min_pixels: int = 12, dark_chroma: float = 0.0
+                 ) -> tuple[str | None, float]:
     """The colour of a garment's ``(N, 3)`` Lab pixels and the share that voted for it.
 
     The lit 70 % of the pixels vote (folds and the shaded side are darker than the fabric). The
     share is the winner's alone: a navy-blue or gray-white split is a guess between two names,
     and its low share keeps it from being stated (near colours once added half their votes,
-    which made such guesses look sure: issue 12).
+    which made such guesses look sure: issue 12). ``dark_chroma``: see
+    :func:`classify_garment_pixels`.
     """
     lab = lab.reshape(-1, 3)
     if lab.shape[0] < min_pixels:
         return None, 0.0
     lit = lit_share(lab, 0.7)
-    shares = vote(classify_garment_pixels(lit), len(COLORS))
+    shares = vote(classify_garment_pixels(lit, dark_chroma), len(COLORS))
     best = int(np.argmax(shares))
     return COLORS[best], float(shares[best])
 

@@ -9,14 +9,14 @@ Two ways to find the body parts:
 - without one (``pose = "none"``): fixed bands of a standing full-body box (:mod:`.regions`)
   and the decisions below, kept for machines without the pose model. They were tuned on the HIL
   renderer and read some of its drawing conventions (a belt means a shirt, a hem at 0.51 of
-  the height a jacket), so they describe real people poorly (docs/results.md,
-  issue 12); the pose path reads none of them. Jeans are told from trousers on both paths by
+  the height a jacket), so they describe real people poorly (docs/results.md, issue 12);
+  the pose path reads none of them. Jeans are told from trousers on both paths by
   what real denim shows (:mod:`.denim`), no longer by the renderer's old knee streak.
 
 Band decisions:
 
-- colours: the vote winner of each garment band (:mod:`robot_runtime.perception.colors`);
-  a striped top is named by its base colour, not its stripes;
+- colours: the vote winner of each garment band (:mod:`..colors`): the top's nearest palette
+  colour (a striped top's base colour), the lower garment's hue after a white balance;
 - sleeves: the top's colour is much narrower at the forearms than at the upper arms when the
   forearms are bare;
 - lower type: shins unlike the lower garment are bare legs, bare thighs too make shorts, else a
@@ -71,7 +71,9 @@ LONG_TOP_BOTTOM: Final[float] = 0.51  # a top ending below this height share is 
 HOOD_SHARE: Final[float] = 0.4  # share beside the head in the top colour above which: a hood
 BELT_DELTA_E: Final[float] = 25.0  # a thin waist band this unlike both garments: a belt
 FRONT_OPENING: Final[float] = 0.6  # chest-centre share unlike the top: an open jacket
-LIT_SHARE: Final[float] = 1.0  # share of a region's brightest pixels that name its colour
+#: Lower colour's chroma gate rise per L* below navy's (:func:`colors.classify_garment_pixels`):
+#: black legs' band pixels keep a tint (HIL tuning seeds 1001, 1003, 1005; pose path: 0).
+DARK_CHROMA: Final[float] = 0.5
 LEG_DELTA_E: Final[float] = 30.0  # knee and shin pixels this near the lower colour: its cloth
 MIN_LEG_PIXELS: Final[int] = 12
 #: Band-path evidence at which a target slot's confidence is 0.5 (stated with the default
@@ -114,10 +116,9 @@ class BodyFeatures:
 
 
 def _name(lab: np.ndarray, min_pixels: int = 12) -> tuple[str | None, float, np.ndarray | None]:
-    """Colour name, vote share and median Lab of the lit part of a region."""
-    lit = regions.lit_pixels(lab, LIT_SHARE)
-    name, share = colors.name_color(lit, min_pixels=min_pixels)
-    return name, share, (np.median(lit, axis=0) if name is not None else None)
+    """Colour name, vote share and median Lab of a region's ``(N, 3)`` pixels (all vote)."""
+    name, share = colors.name_color(lab, min_pixels=min_pixels)
+    return name, share, (np.median(lab, axis=0) if name is not None else None)
 
 
 def _striped_base(lab: np.ndarray, name: str | None) -> str | None:
@@ -157,10 +158,10 @@ def measure(body: regions.BodyCrop) -> BodyFeatures:
     is_striped = regions.striped(body)
     if is_striped and torso.shape[0]:
         upper_color = _striped_base(torso, upper_color)
-    pelvis = body.garment(regions.PELVIS)
-    lower_color, lower_share, lower_lab = _name(pelvis)
-    if lower_color is not None:  # named as people name colours: a mid-blue denim is blue
-        lower_color, lower_share = colors.name_garment(regions.lit_pixels(pelvis, LIT_SHARE))
+    lower_color, lower_share, lower_lab = _name(body.garment(regions.PELVIS))
+    if lower_color is not None:  # by hue, under the background's light: as the pose path
+        lower_color, lower_share = colors.name_garment(
+            body.garment(regions.PELVIS, balanced=True), dark_chroma=DARK_CHROMA)
     shoes_color, _, _ = _name(body.pixels(regions.FEET, skin=None), min_pixels=6)
     crown = body.pixels(regions.CROWN, skin=False)
     hair_color, hair_share = colors.name_hair(regions.lit_pixels(crown, 0.8))
@@ -181,7 +182,7 @@ def measure(body: regions.BodyCrop) -> BodyFeatures:
         upper_arms = regions.colour_width(body, regions.UPPER_ARMS_ROWS, index)
         forearms = regions.colour_width(body, regions.FOREARMS_ROWS, index)
         sleeve_ratio = forearms / max(upper_arms, 1e-3)
-    hood = belt = opening = denim_score = 0.0
+    hood = belt = opening = denim_score = shin_bare = thigh_bare = 0.0
     if torso.shape[0] >= 12:
         # The whole torso band's colour: the chest centre may be a jacket's inner layer.
         top_lab = np.median(torso, axis=0)
@@ -194,8 +195,6 @@ def measure(body: regions.BodyCrop) -> BodyFeatures:
                 bottom = regions.garment_bottom(body, top_lab, lower_lab)
     if lower_lab is not None:
         denim_score = _denim_evidence(body, lower_lab)
-    shin_bare = thigh_bare = 0.0
-    if lower_lab is not None:
         shin_bare = 1.0 - body.share_near(regions.SHINS, lower_lab, 20.0)
         thigh_bare = 1.0 - body.share_near(regions.THIGHS, lower_lab, 20.0)
     return BodyFeatures(

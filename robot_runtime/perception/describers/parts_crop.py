@@ -2,8 +2,8 @@
 
 The crop is resized to ``WORK_HEIGHT`` rows (every measurement costs the same whatever the box),
 white-balanced on the background around the person (pixels the mask says are not the person;
-gains clamped and only half applied, so a coloured wall cannot repaint the garments), converted
-to CIELAB.
+:func:`~robot_runtime.perception.colors.white_balance`: gains clamped and only half applied, so a
+coloured wall cannot repaint the garments), converted to CIELAB.
 Skin is this person's own skin when a face is visible (the face's colour under this light), else
 the generic warm-hue test.
 
@@ -23,43 +23,12 @@ from robot_runtime.perception.describers.seen import PERSON, Crop, face_visible
 
 WORK_HEIGHT: Final[int] = 128  # crops are measured at this height [px]
 BACKGROUND: Final[float] = 0.2  # mask probability below which a pixel is background
-MIN_BACKGROUND_PIXELS: Final[int] = 200  # fewer: no white balance
-MAX_WB_GAIN: Final[float] = 1.3  # per-channel gain limit either way (camera casts reach 25 %)
-#: Share of the estimated cast that is removed (gains raised to this power): a background is
-#: seldom truly gray (warm walls, a tinted floor), so a full gray-world correction paints the
-#: garments in the background's complementary colour; chromatic adaptation in vision is
-#: incomplete too (CIECAM02's degree of adaptation). 0.5 was best of 0.35-1.0 on HIL tuning
-#: seeds 1001-1009 (odd), the real set unchanged.
-ADAPTATION: Final[float] = 0.5
-#: Minkowski norm of the background pixels estimating the light (1: gray world, large: the
-#: brightest pixels): 3 weighs lit wall and floor more than shadows.
-LIGHT_NORM: Final[float] = 3.0
 FACE_DELTA_E: Final[float] = 16.0  # skin = this close to a visible face's colour
 MIN_FACE_PIXELS: Final[int] = 6
 MIN_FACE_CROP_PX: Final[int] = 100  # in smaller crops the face is a few blurred pixels [px]
 LIMB_DELTA_E: Final[float] = 30.0  # skin-like pixels this close to the face: limbs in shade
 LIMB_DELTA_L: Final[float] = 12.0  # ... and at most this much darker than it
 GREY_CHROMA: Final[float] = 2.0  # the crop's 95th-percentile chroma below this: grey-scale
-MAX_BACKGROUND_CHROMA: Final[float] = 25.0  # a more colourful background (grass) is not gray
-
-
-def white_balance(image: np.ndarray, background: np.ndarray) -> np.ndarray:
-    """Gains from the background pixels (their ``LIGHT_NORM`` Minkowski mean per channel), green
-    fixed, clamped to ``MAX_WB_GAIN`` and applied to the power ``ADAPTATION``; none when the
-    background is itself coloured (``MAX_BACKGROUND_CHROMA``).
-
-    Args:
-        image: ``(H, W, 3)`` uint8 BGR; background: ``(H, W)`` bool.
-    """
-    pixels = image[background].astype(np.float32)
-    if pixels.shape[0] < MIN_BACKGROUND_PIXELS:
-        return image
-    mean = np.maximum((pixels**LIGHT_NORM).mean(axis=0) ** (1.0 / LIGHT_NORM), 8.0)
-    tint = colors.to_lab(mean.astype(np.uint8)[None, :])[0]
-    if float(np.hypot(tint[1], tint[2])) > MAX_BACKGROUND_CHROMA:
-        return image  # a coloured background (grass, a painted wall) is no gray reference
-    gains = np.clip(mean[1] / mean, 1.0 / MAX_WB_GAIN, MAX_WB_GAIN) ** ADAPTATION
-    return np.clip(image.astype(np.float32) * gains, 0, 255).astype(np.uint8)
 
 
 def prepare(crop: np.ndarray, pose: Pose) -> tuple[Crop, np.ndarray | None, float | None]:
@@ -73,7 +42,7 @@ def prepare(crop: np.ndarray, pose: Pose) -> tuple[Crop, np.ndarray | None, floa
     width = int(np.clip(round(w * WORK_HEIGHT / h), 8, 3 * WORK_HEIGHT))
     small = cv2.resize(crop, (width, WORK_HEIGHT), interpolation=cv2.INTER_AREA)
     mask = cv2.resize(pose.mask, (width, WORK_HEIGHT), interpolation=cv2.INTER_LINEAR)
-    lab = colors.to_lab(white_balance(small, mask < BACKGROUND))
+    lab = colors.to_lab(colors.white_balance(small, mask < BACKGROUND))
     person = mask > PERSON
     # A grey-scale picture has no chroma anywhere (a person in black has none on the clothes).
     measurable = float(np.percentile(np.hypot(lab[..., 1], lab[..., 2]), 95)) >= GREY_CHROMA

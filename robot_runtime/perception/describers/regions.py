@@ -19,7 +19,7 @@ rows    region       used for
 36-50 % forearms     exposed skin = short sleeves
 52-62 % pelvis       lower colour
 62-69 % thighs       skirt hem (garment) vs shorts (skin)
-63-76 % knees        faded denim (lighter than the garment at the pelvis): jeans
+63-76 % knees        denim wear (knees lighter than the shins): jeans
 75-90 % shins        exposed skin = shorts or skirt
 95-100% feet         shoes colour
 ======  ===========  =================================================
@@ -45,9 +45,6 @@ MAX_MARGIN: Final[float] = 0.08  # largest box margin above the head / below the
 MIN_FOREGROUND: Final[float] = 0.12  # below this share the border model failed: use all pixels
 SAME_DELTA_E: Final[float] = 16.0  # two colours this close are "the same garment"
 LOWER_ROW_SHARE: Final[float] = 0.75  # a row this much like the lower garment is below the top
-#: Typical background colour ratios (BGR) of the venues this runs in: warm gray walls and floor.
-BACKGROUND_BGR: Final[np.ndarray] = np.array([0.93, 1.0, 1.05])
-MAX_WB_GAIN: Final[float] = 1.3
 FACE_DELTA_E: Final[float] = 18.0  # skin = within this of the face colour, when a face is seen
 SAME_FACE: Final[float] = 12.0  # face band this close to the crown colour: the back of the head
 
@@ -96,12 +93,16 @@ class BodyCrop:
     top: int  # first row of the person
     bottom: int  # one past the last row
     face: np.ndarray | None = None  # (3,) Lab skin colour of a visible face
+    #: ``(H, W, 3)`` Lab of the crop white-balanced on its background
+    #: (:func:`~robot_runtime.perception.colors.white_balance`); None: as ``lab``.
+    balanced: np.ndarray | None = None
 
-    def garment(self, band: Band) -> np.ndarray:
+    def garment(self, band: Band, *, balanced: bool = False) -> np.ndarray:
         """Foreground non-skin Lab pixels of a band, or all of its foreground when skin-coloured
-        pixels dominate (a beige or brown garment the skin test also accepts)."""
-        clothed = self.pixels(band, skin=False)
-        everything = self.pixels(band, skin=None)
+        pixels dominate (a beige or brown garment the skin test also accepts); ``balanced``:
+        from the white-balanced crop."""
+        clothed = self.pixels(band, skin=False, balanced=balanced)
+        everything = self.pixels(band, skin=None, balanced=balanced)
         return clothed if clothed.shape[0] >= 0.3 * everything.shape[0] else everything
 
     def _slices(self, band: Band) -> tuple[slice, slice]:
@@ -113,14 +114,16 @@ class BodyCrop:
         x1 = max(x0 + 1, int(round(band.x1 * w)))
         return slice(y0, min(y1, self.bottom)), slice(x0, x1)
 
-    def pixels(self, band: Band, *, skin: bool | None = False) -> np.ndarray:
+    def pixels(self, band: Band, *, skin: bool | None = False, balanced: bool = False
+               ) -> np.ndarray:
         """Foreground Lab pixels ``(N, 3)`` of a band; ``skin`` False: not skin, True: only skin,
-        None: both."""
+        None: both; ``balanced``: from the white-balanced crop."""
         rows, cols = self._slices(band)
         keep = self.foreground[rows, cols]
         if skin is not None:
             keep = keep & (self.skin[rows, cols] if skin else ~self.skin[rows, cols])
-        return self.lab[rows, cols][keep]
+        lab = self.balanced if balanced and self.balanced is not None else self.lab
+        return lab[rows, cols][keep]
 
     def skin_share(self, band: Band) -> float:
         """Share of the band's foreground pixels that are skin."""
@@ -146,20 +149,21 @@ class BodyCrop:
             return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
 
 
-def prepare(crop: np.ndarray, white_balance: bool = False) -> BodyCrop:
-    """Resize, convert to Lab, estimate foreground, skin and the person's vertical extent.
+def prepare(crop: np.ndarray) -> BodyCrop:
+    """Resize, convert to Lab, estimate foreground, skin and the person's vertical extent, and
+    white-balance a copy on the background (``BodyCrop.balanced``).
+
+    The masks and most measurements use the crop as it is; the lower garment's colour is named
+    on the balanced copy, by hue as the pose path does. Balancing everything cost the upper
+    colour, still named by its nearest palette colour, 6 points on HIL tuning seed 1001
+    (docs/results.md, issue 12).
 
     Args:
         crop: ``(H, W, 3)`` uint8 BGR person crop.
-        white_balance: apply :func:`white_balanced` first. Off by default: on rendered HIL crops
-            it cost 1.5-4 points of garment-colour accuracy (the cameras' casts are mild, and a
-            coloured background misleads it more often than a cast misleads the naming).
     """
     h, w = crop.shape[:2]
     width = int(np.clip(round(w * WORK_HEIGHT / h), 8, 2 * WORK_HEIGHT))
     small = cv2.resize(crop, (width, WORK_HEIGHT), interpolation=cv2.INTER_AREA)
-    if white_balance:
-        small = white_balanced(small)
     lab = colors.to_lab(small)
     edge = max(1, width // 20)
     left = np.median(lab[:, :edge], axis=1, keepdims=True)
@@ -176,7 +180,10 @@ def prepare(crop: np.ndarray, white_balance: bool = False) -> BodyCrop:
     top = min(top, int(MAX_MARGIN * WORK_HEIGHT))  # a missed head must not shift every band
     bottom = max(bottom, WORK_HEIGHT - int(MAX_MARGIN * WORK_HEIGHT))
     skin = generic_skin & foreground
-    body = BodyCrop(lab=lab, foreground=foreground, skin=skin, top=top, bottom=bottom)
+    balanced = colors.white_balance(small, ~foreground)
+    balanced_lab = lab if balanced is small else colors.to_lab(balanced)
+    body = BodyCrop(lab=lab, foreground=foreground, skin=skin, top=top, bottom=bottom,
+                    balanced=balanced_lab)
     reference = _face_colour(body)
     if reference is None:
         return body
@@ -184,7 +191,7 @@ def prepare(crop: np.ndarray, white_balance: bool = False) -> BodyCrop:
     # generic test, which misses pale skin under a cool or green cast.
     skin = foreground & (np.linalg.norm(lab - reference, axis=2) < FACE_DELTA_E)
     return BodyCrop(lab=lab, foreground=foreground, skin=skin, top=top, bottom=bottom,
-                    face=reference)
+                    face=reference, balanced=balanced_lab)
 
 
 def _face_colour(body: BodyCrop) -> np.ndarray | None:
@@ -236,21 +243,6 @@ def garment_bottom(body: BodyCrop, upper: np.ndarray, lower: np.ndarray) -> floa
     if below.size == 0:
         return None
     return (rows.start + int(below[0]) - body.top) / max(1, body.bottom - body.top)
-
-
-def white_balanced(image: np.ndarray) -> np.ndarray:
-    """Gray-world white balance on the crop's left and right borders (the background).
-
-    Per-channel gains map the border's median colour to ``BACKGROUND_BGR`` ratios (green gain
-    fixed at 1, so brightness is kept); gains are clamped to ``MAX_WB_GAIN`` either way, so a
-    coloured background (a booth, another person) cannot repaint the garments.
-    """
-    edge = max(2, image.shape[1] // 8)
-    border = np.concatenate([image[:, :edge], image[:, -edge:]], axis=1).reshape(-1, 3)
-    median = np.maximum(np.median(border, axis=0), 8.0)
-    gains = BACKGROUND_BGR / BACKGROUND_BGR[1] * median[1] / median
-    gains = np.clip(gains, 1.0 / MAX_WB_GAIN, MAX_WB_GAIN)
-    return np.clip(image.astype(np.float32) * gains.astype(np.float32), 0, 255).astype(np.uint8)
 
 
 def lit_pixels(lab: np.ndarray, keep: float = 0.6) -> np.ndarray:
