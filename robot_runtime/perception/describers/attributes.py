@@ -140,15 +140,10 @@ def _denim_evidence(body: regions.BodyCrop, lower_lab: np.ndarray) -> float:
     garment's colour: not floor, not skin); the colour alone when the shins show too little."""
     def cloth(band: regions.Band) -> np.ndarray:
         lab = body.garment(band)
-        return lab[np.linalg.norm(lab - lower_lab, axis=1) < LEG_DELTA_E]
+        return lab[colors.lab_distance(lab, lower_lab) < LEG_DELTA_E]
 
-    knees, shins = cloth(regions.KNEES), cloth(regions.SHINS)
-    if shins.shape[0] < MIN_LEG_PIXELS:
-        return denim.evidence(lower_lab, None)
-    shin_lab = np.median(shins, axis=0)
-    fade = (float(np.median(knees[:, 0]) - shin_lab[0]) if knees.shape[0] >= MIN_LEG_PIXELS
-            else None)
-    return denim.evidence(shin_lab, fade)
+    score = denim.leg_evidence(cloth(regions.KNEES), cloth(regions.SHINS), MIN_LEG_PIXELS)
+    return denim.evidence(lower_lab, None) if score is None else score
 
 
 def measure(body: regions.BodyCrop) -> BodyFeatures:

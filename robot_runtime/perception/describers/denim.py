@@ -14,8 +14,8 @@ Fine texture (the twill) was measured too and left out: at the describer's worki
 (128 px for the whole person) neither rendered nor real denim showed more grain than other
 cloth (docs/results.md, issue 12).
 
-Pure: numpy only. The evidence is a signed score, > 0 for jeans; :func:`lower_type` turns it
-into a decision and a confidence.
+Pure: numpy only. The evidence is a signed score, > 0 for jeans; its size gives the slot's
+confidence (``EVIDENCE_CUT``, :func:`.seen.calibrated`).
 """
 
 from __future__ import annotations
@@ -75,12 +75,13 @@ def evidence(leg_lab: np.ndarray, fade: float | None) -> float:
     return score
 
 
-def lower_type(leg_lab: np.ndarray, fade: float | None) -> tuple[str, float]:
-    """``("jeans" | "trousers", confidence)`` for covered legs; the confidence is 0.5 at an
-    evidence of ``EVIDENCE_CUT[0]`` either way, 1.0 at ``EVIDENCE_CUT[1]``."""
-    score = evidence(leg_lab, fade)
-    low, high = EVIDENCE_CUT
-    size = abs(score)
-    confidence = 0.5 * size / low if size < low else 0.5 + 0.5 * min(1.0, (size - low) /
-                                                                      (high - low))
-    return ("jeans" if score > 0 else "trousers"), round(confidence, 3)
+def leg_evidence(knees: np.ndarray, shins: np.ndarray, min_pixels: int) -> float | None:
+    """:func:`evidence` of covered legs from their cloth's ``(N, 3)`` Lab pixels: the shins'
+    median colour, and the knees' median lightness above it (when the knees show at least
+    ``min_pixels``); None when the shins show fewer."""
+    if shins.shape[0] < min_pixels:
+        return None
+    shin_lab = np.median(shins, axis=0)
+    fade = (float(np.median(knees[:, 0]) - shin_lab[0]) if knees.shape[0] >= min_pixels
+            else None)
+    return evidence(shin_lab, fade)

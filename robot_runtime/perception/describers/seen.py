@@ -221,13 +221,11 @@ def _lower_type(crop: Crop, lower_color: str | None) -> tuple[str, float] | None
     if knees <= COVERED_SKIN and shins is not None and shins <= COVERED_SKIN:
         covered = 0.6 + 0.4 * _ramp(max(knees, shins), COVERED_SKIN, 0.0)
         knee_pixels, shin_pixels = _garment(crop, "knees"), _garment(crop, "shins")
-        if shin_pixels.shape[0] < MIN_PART_PIXELS:
+        score = denim.leg_evidence(knee_pixels, shin_pixels, MIN_PART_PIXELS)
+        if score is None:
             return None
-        shin_lab = np.median(shin_pixels, axis=0)
-        fade = (float(np.median(knee_pixels[:, 0]) - shin_lab[0])
-                if knee_pixels.shape[0] >= MIN_PART_PIXELS else None)
-        value, confidence = denim.lower_type(shin_lab, fade)
-        return value, min(covered, confidence)
+        confidence = calibrated(abs(score), denim.EVIDENCE_CUT)
+        return ("jeans" if score > 0 else "trousers"), min(covered, confidence)
     legs_bare = max(knees, shins or 0.0)
     if legs_bare < BARE_SKIN:
         return None
