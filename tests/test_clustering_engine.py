@@ -64,6 +64,32 @@ def test_co_visible_tracks_never_share_a_cluster() -> None:
     assert p.assign(observation(2, GREEN, track_id=2, frame=10), frozenset({1})).reason == "matched"
 
 
+def test_a_track_the_tracker_says_continues_another_joins_it_on_weaker_evidence() -> None:
+    weak = PA(upper_color="green")  # one slot of a short track: below hybrid_threshold
+    hinted, plain, paper = engine("hybrid"), engine("hybrid"), engine("paper", threshold=0.99)
+    for e in (hinted, plain, paper):
+        e.assign(observation(1, GREEN, track_id=1))
+    joined = hinted.assign(observation(2, weak, track_id=2, t=4.0, frame=4,
+                                       text="someone in green", confidence=0.4), predecessor=1)
+    assert (joined.cluster_id, joined.reason) == ("r1:c1", "continued")
+    assert "track r1/2 continued track r1/1" in hinted.table["r1:c1"].notes[-1]
+    alone = plain.assign(observation(2, weak, track_id=2, t=4.0, frame=4,
+                                     text="someone in green", confidence=0.4))
+    assert alone.created  # the same view without the hint starts its own cluster
+    assert paper.assign(observation(2, weak, track_id=2, t=4.0, frame=4, text="someone in green",
+                                    confidence=0.4), predecessor=1).created  # not the paper's rule
+
+
+def test_a_continuing_track_that_clashes_or_was_seen_beside_it_stays_apart() -> None:
+    e = engine("hybrid")
+    e.assign(observation(1, GREEN, track_id=1, frame=1))
+    clash = e.assign(observation(2, RED, track_id=2, t=4.0, frame=4), predecessor=1)
+    assert clash.created  # a confident red against green: the hint does not outweigh it
+    beside = e.assign(observation(3, GREEN, track_id=3, frame=6, text="someone in green",
+                                  confidence=0.4), frozenset({1}), predecessor=1)
+    assert beside.created  # a cannot-link (seen beside track 1) outweighs the hint
+
+
 def test_consolidation_merges_fragments_and_follows_merges() -> None:
     # A high online threshold leaves fragments; consolidation (lower threshold) merges them.
     e = engine("hybrid", hybrid_threshold=5.0)

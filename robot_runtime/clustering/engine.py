@@ -135,7 +135,8 @@ class ClusterEngine:
 
     # ---------------------------------------------------------------- observations
     def assign(
-        self, obs: Observation, co_visible_tracks: frozenset[int] = frozenset()
+        self, obs: Observation, co_visible_tracks: frozenset[int] = frozenset(),
+        predecessor: int | None = None,
     ) -> Assignment:
         """Put one observation in a cluster.
 
@@ -146,6 +147,9 @@ class ClusterEngine:
             obs: the new observation (embedding ``(D,)`` L2-normalized).
             co_visible_tracks: other track ids of the same robot seen in the same frame; they
                 are different people (cannot-link), used in hybrid mode.
+            predecessor: the track of the same robot that this one probably continues (the
+                tracker's hint): a new track joins its cluster above ``continue_threshold``
+                when no cluster reaches the matching threshold (hybrid mode).
         """
         embedding = self._check_embedding(obs.embedding)
         table = self.table
@@ -165,13 +169,17 @@ class ClusterEngine:
                                   [(obs.origin, t) for t in co_visible_tracks if t != obs.track_id])
         changed: list[ClusterRecord] = []
         entry = table.tracks.entry(key)
-        cluster_id, reason, score = self._choose(key, entry.cluster_id, embedding, attributes)
+        before = None if predecessor is None else table.tracks.cluster_of((obs.origin, predecessor))
+        cluster_id, reason, score = self._choose(key, entry.cluster_id, embedding, attributes,
+                                                 before)
         created = cluster_id is None
         if cluster_id is None:
             cluster_id = self._create(obs, embedding)
         else:
-            if reason == "matched":  # a new track joins by similarity: explain why
-                table[cluster_id].note(self._join_note(key, obs, cluster_id, embedding, attributes))
+            if reason in ("matched", "continued"):  # a new track joins another: explain why
+                table[cluster_id].note(self._join_note(key, obs, cluster_id, embedding, attributes,
+                                                       predecessor if reason == "continued"
+                                                       else None))
             self._join(table[cluster_id], obs, embedding)
         state = table[cluster_id]
         table.attach_track(key, state)
@@ -199,8 +207,11 @@ class ClusterEngine:
         track_cluster: str | None,
         embedding: np.ndarray,
         attributes: np.ndarray,
+        predecessor_cluster: str | None = None,
     ) -> tuple[str | None, AssignmentReason, float | None]:
-        """``(cluster id or None for a new one, reason, deciding score)``."""
+        """``(cluster id or None for a new one, reason, deciding score)``; a new track whose
+        ``predecessor_cluster`` holds the track it continues joins it at the lower
+        ``continue_threshold`` when no cluster reaches the matching threshold."""
         index = self.table.index
         if track_cluster is not None:
             track_cluster = self.resolve(track_cluster)
@@ -222,16 +233,26 @@ class ClusterEngine:
         best = int(np.argmax(scores))
         if scores[best] >= self.policy.threshold:
             return index.ids[int(rows[best])], "matched", float(scores[best])
+        if predecessor_cluster is not None and track_cluster is None:
+            before = self.resolve(predecessor_cluster)
+            if before in index:
+                at = index.row(before)
+                score = float(scores[np.searchsorted(rows, at)])
+                if self.policy.continues(index, at, score, attributes):
+                    return before, "continued", score
         return None, "new", float(scores[best]) if np.isfinite(scores[best]) else None
 
     def _join_note(self, key: TrackKey, obs: Observation, cluster_id: str, embedding: np.ndarray,
-                   attributes: np.ndarray) -> str:
+                   attributes: np.ndarray, continued: int | None = None) -> str:
         votes = votes_of(obs.attributes, obs.confidence, obs.slot_confidence)
         parts = self.policy.score_parts(self.table.index, self.table.index.row(cluster_id),
                                         embedding, attributes)
-        return merge_note(f"track {key[0]}/{key[1]} joined",
-                          *self.space.explain(votes, self.table[cluster_id].votes),
-                          threshold_text(parts, self.policy.threshold))
+        what, threshold = f"track {key[0]}/{key[1]} joined", self.policy.threshold
+        if continued is not None:  # the tracker's hint, on weaker description evidence
+            what = f"track {key[0]}/{key[1]} continued track {key[0]}/{continued}"
+            threshold = self.config.continue_threshold
+        return merge_note(what, *self.space.explain(votes, self.table[cluster_id].votes),
+                          threshold_text(parts, threshold))
 
     def _create(self, obs: Observation, embedding: np.ndarray) -> str:
         self.cluster_seq += 1

@@ -37,6 +37,10 @@ class HybridPolicy:
     def __init__(self, config: ClusteringConfig, space: AttributeSpace,
                  evidence: SlotEvidence | None = None) -> None:
         self.threshold = config.hybrid_threshold
+        #: A new track the tracker says continues an earlier one joins that track's cluster
+        #: above this (:meth:`robot_runtime.clustering.engine.ClusterEngine.assign`).
+        self.continue_threshold = config.continue_threshold
+        self.max_clash = config.attach_max_clash
         #: A peer's cluster merges with a local one above this, leading the next best by
         #: ``remote_margin`` (see :func:`robot_runtime.clustering.remote.fold_remote`).
         self.remote_threshold = config.remote_threshold
@@ -88,6 +92,16 @@ class HybridPolicy:
         if self.evidence is None:
             return 0.0
         return self.evidence.worst_slot(index.attributes[a], index.attributes[b])
+
+    def continues(self, index: ClusterIndex, row: int, score: float,
+                  attributes: np.ndarray) -> bool:
+        """A new track the tracker says continues the track of cluster ``row`` may join it:
+        its ``score`` there reaches ``continue_threshold`` and none of its slots clashes with
+        the cluster by more than ``attach_max_clash`` nats (learned evidence)."""
+        if score < self.continue_threshold:
+            return False
+        return self.evidence is None or (
+            self.evidence.worst_slot(attributes, index.attributes[row]) >= -self.max_clash)
 
     def keeps_track(self, score: float) -> bool:
         """A track whose new description contradicts its cluster this much leaves it (ID switch)."""

@@ -40,6 +40,11 @@ class PaperPolicy:
         self.threshold = config.threshold
         self.consolidate_threshold = float("inf")
 
+    def continues(self, index: ClusterIndex, row: int, score: float,
+                  attributes: np.ndarray) -> bool:
+        """The paper's rule knows no tracker hints: a new track joins by the threshold only."""
+        return False
+
     @property
     def remote_threshold(self) -> float:
         """A peer's cluster merges by the same rule as a new track."""

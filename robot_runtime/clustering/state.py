@@ -27,7 +27,7 @@ from tdsp_core.votes import Votes, merge_votes
 
 TrackKey = tuple[str, int]  # (origin robot, track id)
 #: Why an observation went where it went (see :class:`Assignment`).
-AssignmentReason = Literal["track", "matched", "new", "duplicate", "known"]
+AssignmentReason = Literal["track", "matched", "continued", "new", "duplicate", "known"]
 
 
 @dataclass(frozen=True, slots=True)

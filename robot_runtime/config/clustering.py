@@ -76,6 +76,12 @@ class ClusteringConfig(Section):
         description="Hybrid, learned evidence: ... unless one slot of the fragment clashes with "
         "a cluster of that group by more than this many nats (a confident 'red' vs 'green')",
     )
+    continue_threshold: float = Field(
+        0.0, ge=-5, le=5,
+        description="Hybrid: a new track that the tracker says continues a track that ended "
+        "moments before (tracker.continue_s) joins that track's cluster above this score, when "
+        "no cluster reaches hybrid_threshold",
+    )
     remote_threshold: float = Field(
         1.75, ge=-5, le=5,
         description="Hybrid: combined score above which a peer's cluster merges with a local one",

@@ -44,3 +44,13 @@ class TrackerConfig(Section):
     appearance_momentum: float = Field(
         0.9, ge=0, lt=1, description="EMA weight of a track's past appearance embedding"
     )
+    continue_s: float = Field(
+        3.0, ge=0, le=60,
+        description="A new track may continue one that ended this recently: the hint lets the "
+        "clustering join it to that track's cluster on weaker description evidence (0: off) [s]",
+    )
+    continue_distance: float = Field(
+        1.0, gt=0, le=10,
+        description="... when its box is this near the ended track's predicted box "
+        "(centre distance over box height)",
+    )

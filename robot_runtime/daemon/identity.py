@@ -96,8 +96,13 @@ class IdentityStage:
             self.engine.rebase(step)
             self._status.count("clock_steps")
 
-    def observe(self, crop: Crop, co_visible: frozenset[int]) -> Observation | None:
-        """Describe, embed, cluster and store one crop; None if the crop was unusable."""
+    def observe(self, crop: Crop, co_visible: frozenset[int],
+                predecessor: int | None = None) -> Observation | None:
+        """Describe, embed, cluster and store one crop; None if the crop was unusable.
+
+        ``co_visible``: other tracks of the crop's frame; ``predecessor``: the track the crop's
+        track probably continues (the tracker's hint).
+        """
         start = time.perf_counter()
         try:
             description = self._describer.describe(crop.image)
@@ -122,7 +127,7 @@ class IdentityStage:
             thumbnail=encode_thumbnail(crop.image, self._config.thumbnail_height_px,
                                        self._config.thumbnail_quality, self._max_thumbnail),
         )
-        assignment = self.engine.assign(obs, co_visible)
+        assignment = self.engine.assign(obs, co_visible, predecessor)
         clustered = time.perf_counter()
         self.store.commit(observations=[(obs, assignment.cluster_id)],
                           clusters=assignment.changed, merges=assignment.merges)

@@ -67,6 +67,10 @@ class FramePerception:
         """Other tracks seen in the crop's frame (different people from the crop's track)."""
         return self._co_visible.get(crop.frame, frozenset()) - {crop.track_id}
 
+    def predecessor(self, crop: Crop) -> int | None:
+        """The earlier track the crop's track probably continues (the tracker's hint), or None."""
+        return self._tracking.tracker.predecessor(crop.track_id)
+
     def take_crop(self, timeout: float = 0.0) -> Crop | None:
         """The next crop for the describer, waiting up to ``timeout`` [s] for one to be queued."""
         return self.keyframes.take(timeout)

@@ -34,6 +34,7 @@ import numpy as np
 
 from robot_runtime.config.tracker import TrackerConfig
 from robot_runtime.perception.tracking import kalman
+from robot_runtime.perception.tracking.continuation import Continuations
 from robot_runtime.perception.tracking.matching import (
     embedding_cost,
     fuse_score,
@@ -86,6 +87,8 @@ class Tracker:
         # MAX_DETECTIONS_PER_FRAME); lost tracks are capped at config.max_lost_tracks.
         self._active: list[LiveTrack] = []  # tentative and confirmed
         self._lost: list[LiveTrack] = []
+        self.continuations = Continuations(round(config.continue_s * fps),
+                                           config.continue_distance)
 
     @property
     def frame(self) -> int:
@@ -180,6 +183,10 @@ class Tracker:
             steps = int(min(max(1, round((t - self._t) * self.fps)), self.max_lost_frames + 1))
         self._t = t
         self._frame += steps
+        affine = None if warp is None else np.asarray(warp, dtype=np.float64)
+        if affine is not None and (affine.shape != (2, 3) or not np.isfinite(affine).all()):
+            raise InputError(f"tracker warp: expected a finite (2, 3) affine, got {affine!r}")
+        self.continuations.advance(self._frame, steps, affine)
         tracks = self._active + self._lost
         if not tracks:
             return
@@ -189,10 +196,7 @@ class Tracker:
         means[not_tracked, 6:8] = 0.0  # a lost box keeps its size (BoT-SORT)
         for _ in range(steps):
             means, covariances = kalman.predict(means, covariances)
-        if warp is not None:
-            affine = np.asarray(warp, dtype=np.float64)
-            if affine.shape != (2, 3) or not np.isfinite(affine).all():
-                raise InputError(f"tracker warp: expected a finite (2, 3) affine, got {affine!r}")
+        if affine is not None:
             means, covariances = kalman.warp(means, covariances, affine)
         boxes = kalman.xywh_to_xyxy(means[:, :4]).tolist()
         for i, track in enumerate(tracks):
@@ -296,6 +300,8 @@ class Tracker:
                 if track.state != CONFIRMED:
                     if track.state == TENTATIVE:
                         self.stats.confirmed += 1
+                        if self.continuations.confirmed(track, self._lost) is not None:
+                            self.stats.continued += 1
                     track.state = CONFIRMED
                 if features is not None:
                     track.feature = self._smooth(track.feature, features[i])
@@ -333,11 +339,15 @@ class Tracker:
         """Remove lost tracks past the buffer, duplicates, and the oldest beyond the cap."""
         alive = [t for t in self._lost if self._frame - t.last_frame <= self.max_lost_frames]
         self.stats.removed += len(self._lost) - len(alive)
+        if len(alive) < len(self._lost):
+            kept = {id(t) for t in alive}
+            self.continuations.ended([t for t in self._lost if id(t) not in kept])
         self._lost = alive
         self._remove_duplicates()
         overflow = len(self._lost) - self.config.max_lost_tracks
         if overflow > 0:
             self._lost.sort(key=lambda t: t.last_frame)
+            self.continuations.ended(self._lost[:overflow])
             self._lost = self._lost[overflow:]
             self.stats.lost_evicted += overflow
             self.stats.removed += overflow
@@ -358,6 +368,11 @@ class Tracker:
         self.stats.removed += len(drop)
         self._active = [t for t in self._active if id(t) not in drop]
         self._lost = [t for t in self._lost if id(t) not in drop]
+
+    def predecessor(self, track_id: int) -> int | None:
+        """The ended or lost track that track ``track_id`` probably continues (a hint for the
+        clustering, :mod:`.continuation`), or None."""
+        return self.continuations.predecessor(track_id)
 
     def _smooth(self, previous: np.ndarray | None, feature: np.ndarray) -> np.ndarray:
         """EMA of appearance embeddings, re-normalized (BoT-SORT's ``update_features``)."""

@@ -44,3 +44,4 @@ class TrackerStats:
     removed: int = 0
     lost_evicted: int = 0  # lost tracks dropped by the ``max_lost_tracks`` cap
     dropped_detections: int = 0  # non-finite or zero-area boxes, and beyond the per-frame cap
+    continued: int = 0  # new tracks given a predecessor hint (tracking.continuation)
