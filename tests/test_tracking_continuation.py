@@ -8,6 +8,7 @@ from robot_runtime.perception.tracking.continuation import MAX_ENDED, MAX_LINKS
 from tdsp_core.types import Detection
 
 FPS = 2.5  # the HIL camera's rate: BoT-SORT's lost buffer is 2 frames here
+ON = TrackerConfig(continue_s=3.0)  # off by default
 
 
 def person(x: float, h: float = 150.0) -> Detection:
@@ -30,7 +31,7 @@ def walk_gap_walk(gap: int, step: float = 12.0, after: float = 0.0) -> list[list
 
 
 def test_a_person_missed_beyond_the_lost_buffer_continues_their_track() -> None:
-    tracker = Tracker(TrackerConfig(), FPS)
+    tracker = Tracker(ON, FPS)
     ids = feed(tracker, walk_gap_walk(gap=4))
     assert ids[0] == {1} and ids[-1] == {2}  # the stock tracker starts a new track ...
     assert tracker.predecessor(2) == 1  # ... and says which one it continues
@@ -38,19 +39,19 @@ def test_a_person_missed_beyond_the_lost_buffer_continues_their_track() -> None:
 
 
 def test_no_hint_when_off_too_late_or_too_far() -> None:
-    off = Tracker(TrackerConfig(continue_s=0.0), FPS)
+    off = Tracker(TrackerConfig(), FPS)
     feed(off, walk_gap_walk(gap=4))
     assert off.predecessor(2) is None
     late = Tracker(TrackerConfig(continue_s=2.0), FPS)  # 5 frames; the gap is 9
     feed(late, walk_gap_walk(gap=9))
     assert late.predecessor(2) is None
-    far = Tracker(TrackerConfig(), FPS)
+    far = Tracker(ON, FPS)
     feed(far, walk_gap_walk(gap=4, after=300.0))  # two box heights off the walk
     assert far.predecessor(2) is None
 
 
 def test_no_hint_between_two_equally_near_candidates() -> None:
-    tracker = Tracker(TrackerConfig(), FPS)
+    tracker = Tracker(ON, FPS)
     frames = [[person(100), person(240)] for _ in range(4)] + [[] for _ in range(4)]
     frames += [[person(170)] for _ in range(4)]  # halfway between where the two were
     feed(tracker, frames)
@@ -58,7 +59,7 @@ def test_no_hint_between_two_equally_near_candidates() -> None:
 
 
 def test_a_track_seen_beside_the_new_one_is_never_its_predecessor() -> None:
-    tracker = Tracker(TrackerConfig(), FPS)
+    tracker = Tracker(ON, FPS)
     frames = [[person(100)] for _ in range(4)]
     frames += [[person(100), person(130, h=140)]]  # a second person appears next to the first
     frames += [[person(130, h=140)] for _ in range(4)]

@@ -45,9 +45,11 @@ class TrackerConfig(Section):
         0.9, ge=0, lt=1, description="EMA weight of a track's past appearance embedding"
     )
     continue_s: float = Field(
-        3.0, ge=0, le=60,
+        0.0, ge=0, le=60,
         description="A new track may continue one that ended this recently: the hint lets the "
-        "clustering join it to that track's cluster on weaker description evidence (0: off) [s]",
+        "clustering join it to that track's cluster on weaker description evidence (0: off, "
+        "the default: at 3 s it was right for 9 of 9 joins on a tuning run and 4 of 10 on a "
+        "held-out one, docs/results.md) [s]",
     )
     continue_distance: float = Field(
         1.0, gt=0, le=10,
