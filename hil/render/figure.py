@@ -346,14 +346,15 @@ class _Brush(GarmentDetails, HeadDetails, AccessoryDetails):
 
     def _arm(self, shoulder: tuple[float, float, float], elbow: tuple[float, float, float],
              wrist: tuple[float, float, float], hand: tuple[float, float, float]) -> None:
-        if self.long_sleeves and not self.dress:
+        # A dress has sleeves like any top (the world gives dresses long or short ones).
+        if self.long_sleeves:
             self._tapered([shoulder, elbow, wrist], [0.11, 0.09, 0.075], self.upper)
             self._tapered([wrist, hand], [0.06, 0.05], self.skin, rim=0.85)
             return
         self._tapered([shoulder, elbow, wrist, hand], [0.1, 0.08, 0.055, 0.06], self.skin)
-        if not self.dress:  # a short sleeve over the upper arm
-            mid = tuple(shoulder[i] + 0.55 * (elbow[i] - shoulder[i]) for i in range(3))
-            self._tapered([shoulder, mid], [0.12, 0.11], self.upper)  # type: ignore[list-item]
+        # A short sleeve over the upper arm.
+        mid = tuple(shoulder[i] + 0.55 * (elbow[i] - shoulder[i]) for i in range(3))
+        self._tapered([shoulder, mid], [0.12, 0.11], self.upper)  # type: ignore[list-item]
 
     def _torso(self) -> None:
         pose, h, lift = self.pose, self.pose.h, self.pose.lift
