@@ -59,6 +59,7 @@ class TrackedBox:
     state: TrackState
     hits: int
     age_frames: int
+    predecessor: int | None = None  # the ended track this one probably continues (tracker hint)
 
 
 @dataclass(frozen=True, slots=True)

@@ -155,11 +155,11 @@ def test_rejected_crops_are_counted_and_the_stage_goes_on(
         identity: tuple, vtest_path: Path, bad: np.ndarray) -> None:
     stage, status, store = identity
     crop = Crop(track_id=1, frame=0, t=0.0, box=(0.0, 0.0, 60.0, 120.0), image=bad, quality=0.5)
-    assert stage.observe(crop, frozenset()) is None
+    assert stage.observe(crop) is None
     assert status.counters["crops_rejected"] == 1
     good = Crop(track_id=2, frame=1, t=0.1, box=(300.0, 100.0, 420.0, 400.0),
                 image=person_crop(vtest_path), quality=0.9)
-    observation = stage.observe(good, frozenset())
+    observation = stage.observe(good)
     assert observation is not None and observation.text
     assert store.stats()["observations"] == 1
     assert status.counters["descriptions"] == 1

@@ -66,7 +66,7 @@ class _Robot:
             self.frame += 1
             image = np.full((64, 32, 3), person, dtype=np.uint8)
             crop = Crop(track, self.frame, self.world.now(), (0.0, 0.0, 32.0, 64.0), image, 1.0)
-            assert self.stage.observe(crop, frozenset()) is not None
+            assert self.stage.observe(crop) is not None
             self.stage.tick()
 
     def ages(self) -> dict[str, float]:

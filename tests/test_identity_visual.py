@@ -43,7 +43,7 @@ def test_visual_observations_are_stored_and_reloaded(tmp_path: Path, vtest_path:
     expected = build_visual_embedder(config.visual).embed([first])[0]
     with Store.open(tmp_path / "store.sqlite", config.store.limits(), "r1") as store:
         stage = build_identity(config, store, DaemonStatus())
-        obs = stage.observe(Crop(1, 0, 0.0, BOX, first, 0.9), frozenset())
+        obs = stage.observe(Crop(1, 0, 0.0, BOX, first, 0.9))
         assert obs is not None and obs.text  # described as well
         assert obs.embedding.shape == (128,)
         assert float(obs.embedding @ expected) > 0.999  # the crop's visual embedding
@@ -56,7 +56,7 @@ def test_visual_observations_are_stored_and_reloaded(tmp_path: Path, vtest_path:
         restarted = build_identity(config, store, DaemonStatus())
         assert restarted.engine.embedding_dims() == (384, 128)
         # a new track of the same person, one frame later, joins the reloaded cluster
-        again = restarted.observe(Crop(2, 1, 0.04, BOX, second, 0.9), frozenset())
+        again = restarted.observe(Crop(2, 1, 0.04, BOX, second, 0.9))
         assert again is not None
         assert store.stats()["observations"] == 2
         assert {c.cluster_id for c in store.clusters()} == {cluster.cluster_id}

@@ -49,6 +49,19 @@ def test_a_good_view_is_queued_with_its_pixels() -> None:
     assert (selector.stats.queued, selector.stats.taken) == (1, 1)
 
 
+def test_a_crop_carries_its_frame_s_other_tracks_and_the_tracker_hint() -> None:
+    """What the identity thread needs of the camera side travels on the crop: the frame's
+    other tracks (cannot-links, even for an unconfirmed or lost one) and the continuation hint."""
+    selector = KeyframeSelector(KeyframesConfig())
+    hinted = TrackedBox(3, PERSON, 0.9, "confirmed", hits=5, age_frames=5, predecessor=1)
+    selector.offer(textured_frame(index=4), [hinted, track(8, (400, 100, 460, 300), state="lost"),
+                                             track(9, (250, 100, 310, 300))])
+    crops = {crop.track_id: crop for crop in iter(selector.take, None)}
+    assert set(crops) == {3, 9}
+    assert crops[3].co_visible == {8, 9} and crops[3].predecessor == 1
+    assert crops[9].co_visible == {3, 8} and crops[9].predecessor is None
+
+
 @pytest.mark.parametrize(
     ("tracks", "counter"),
     [

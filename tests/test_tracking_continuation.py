@@ -36,6 +36,8 @@ def test_a_person_missed_beyond_the_lost_buffer_continues_their_track() -> None:
     assert ids[0] == {1} and ids[-1] == {2}  # the stock tracker starts a new track ...
     assert tracker.predecessor(2) == 1  # ... and says which one it continues
     assert tracker.predecessor(1) is None and tracker.stats.continued == 1
+    (output,) = tracker.update([person(100 + 12.0 * 16)], 16 / FPS)
+    assert (output.track_id, output.predecessor) == (2, 1)  # the hint travels on the box
 
 
 def test_no_hint_when_off_too_late_or_too_far() -> None:
@@ -78,4 +80,4 @@ def test_hints_and_candidates_stay_bounded() -> None:
         tracker.update([], frame / FPS)
         frame += 1
     assert len(tracker.continuations) <= MAX_ENDED
-    assert len(tracker.continuations._links) <= MAX_LINKS
+    assert tracker.continuations.hint_count() <= MAX_LINKS

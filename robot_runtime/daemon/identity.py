@@ -96,13 +96,9 @@ class IdentityStage:
             self.engine.rebase(step)
             self._status.count("clock_steps")
 
-    def observe(self, crop: Crop, co_visible: frozenset[int],
-                predecessor: int | None = None) -> Observation | None:
-        """Describe, embed, cluster and store one crop; None if the crop was unusable.
-
-        ``co_visible``: other tracks of the crop's frame; ``predecessor``: the track the crop's
-        track probably continues (the tracker's hint).
-        """
+    def observe(self, crop: Crop) -> Observation | None:
+        """Describe, embed, cluster and store one crop; None if the crop was unusable. The crop's
+        ``co_visible`` tracks are cannot-links; its ``predecessor`` is the tracker's hint."""
         start = time.perf_counter()
         try:
             description = self._describer.describe(crop.image)
@@ -127,7 +123,7 @@ class IdentityStage:
             thumbnail=encode_thumbnail(crop.image, self._config.thumbnail_height_px,
                                        self._config.thumbnail_quality, self._max_thumbnail),
         )
-        assignment = self.engine.assign(obs, co_visible, predecessor)
+        assignment = self.engine.assign(obs, crop.co_visible, crop.predecessor)
         clustered = time.perf_counter()
         self.store.commit(observations=[(obs, assignment.cluster_id)],
                           clusters=assignment.changed, merges=assignment.merges)

@@ -81,7 +81,7 @@ def identity_loop(app: LoopHost) -> None:
         crop = perception.take_crop(wait_s)
         now = time.monotonic()
         if crop is not None:
-            identity.observe(crop, perception.co_visible(crop), perception.predecessor(crop))
+            identity.observe(crop)
         identity.tick()
         if app.exchange is not None and now >= next_exchange:
             start = time.perf_counter()
@@ -101,7 +101,7 @@ def lockstep_round(app: LoopHost) -> None:
     app.note_frame(frame)
     perception.process(frame)
     while (crop := perception.take_crop()) is not None:
-        identity.observe(crop, perception.co_visible(crop), perception.predecessor(crop))
+        identity.observe(crop)
     identity.tick()
     if app.exchange is not None:
         start = time.perf_counter()

@@ -2,15 +2,15 @@
 
 :class:`FramePerception` owns the detector, the tracking stage
 (:class:`~robot_runtime.perception.tracking_stage.TrackingStage`: the same wiring of camera-motion
-compensation, colour cue and tracker that ``tdsp track`` runs) and the key-frame selector, and
-remembers which tracks were seen together in recent frames, so the identity stage can state
-cannot-link constraints (two tracks in one frame of one camera are two people).
+compensation, colour cue and tracker that ``tdsp track`` runs) and the key-frame selector. Each
+crop it hands on carries what the identity stage needs of the camera side: the other tracks of its
+frame (cannot-links: two tracks in one frame of one camera are two people) and the tracker's
+continuation hint, taken when the crop was cut, so the identity thread reads no camera-side state.
 """
 
 from __future__ import annotations
 
 import time
-from collections import OrderedDict
 from dataclasses import asdict
 
 from robot_runtime.config.keyframes import KeyframesConfig
@@ -20,8 +20,6 @@ from robot_runtime.perception.keyframes import Crop, KeyframeSelector
 from robot_runtime.perception.tracking_stage import TrackingStage
 from robot_runtime.ports import Detector
 from tdsp_core.types import Frame, TrackedBox
-
-CO_VISIBLE_FRAMES = 256  # frames whose track sets are remembered for cannot-links
 
 
 class FramePerception:
@@ -41,7 +39,6 @@ class FramePerception:
         self._tracking = TrackingStage(tracker, fps)
         self.keyframes = KeyframeSelector(keyframes)
         self._status = status
-        self._co_visible: OrderedDict[int, frozenset[int]] = OrderedDict()
 
     def process(self, frame: Frame) -> list[TrackedBox]:
         """Detect and track people in one frame and offer the views to the key-frame selector."""
@@ -51,25 +48,11 @@ class FramePerception:
         tracks = self._tracking.step(frame, detections)
         self.keyframes.offer(frame, tracks)
         done = time.perf_counter()
-        self._remember(frame.index, tracks)
         self._status.time("detect", detected - start)
         self._status.time("track", done - detected)
         self._status.count("frames_processed")
         self._status.count("detections", len(detections))
         return tracks
-
-    def _remember(self, frame_index: int, tracks: list[TrackedBox]) -> None:
-        self._co_visible[frame_index] = frozenset(t.track_id for t in tracks)
-        while len(self._co_visible) > CO_VISIBLE_FRAMES:
-            self._co_visible.popitem(last=False)
-
-    def co_visible(self, crop: Crop) -> frozenset[int]:
-        """Other tracks seen in the crop's frame (different people from the crop's track)."""
-        return self._co_visible.get(crop.frame, frozenset()) - {crop.track_id}
-
-    def predecessor(self, crop: Crop) -> int | None:
-        """The earlier track the crop's track probably continues (the tracker's hint), or None."""
-        return self._tracking.tracker.predecessor(crop.track_id)
 
     def take_crop(self, timeout: float = 0.0) -> Crop | None:
         """The next crop for the describer, waiting up to ``timeout`` [s] for one to be queued."""

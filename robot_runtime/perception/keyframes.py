@@ -38,7 +38,8 @@ SHARPNESS_HEIGHT_PX = 64
 
 @dataclass(frozen=True, slots=True)
 class Crop:
-    """A view of one tracked person chosen for description."""
+    """A view of one tracked person chosen for description, with what the camera side knew of
+    it when it was cut (so the identity thread, however far behind, needs nothing else)."""
 
     track_id: int
     frame: int
@@ -46,6 +47,8 @@ class Crop:
     box: Box
     image: np.ndarray = field(repr=False)  # (h, w, 3) uint8 BGR, a copy of the frame region
     quality: float  # in (0, 1], see view_quality
+    co_visible: frozenset[int] = frozenset()  # other tracks of the frame: other people
+    predecessor: int | None = None  # the track this one probably continues (tracker hint)
 
 
 @dataclass(slots=True)
@@ -180,6 +183,7 @@ class KeyframeSelector:
         if len(occluders):
             overlaps = np.maximum(overlaps, _covered_by(boxes, np.asarray(occluders, np.float64)))
         margin = self.config.edge_margin_px
+        in_frame = frozenset(track.track_id for track in tracks)
         for track, overlap in zip(tracks, overlaps, strict=True):
             if track.state != "confirmed":
                 continue
@@ -192,7 +196,7 @@ class KeyframeSelector:
             elif overlap > self.config.max_overlap:
                 self.stats.occluded += 1
             else:
-                self._consider(frame, track, float(overlap))
+                self._consider(frame, track, float(overlap), in_frame)
 
     def take(self, timeout: float = 0.0) -> Crop | None:
         """The oldest waiting crop (and it counts as described), or ``None``.
@@ -216,8 +220,9 @@ class KeyframeSelector:
             self.stats.taken += 1
             return crop
 
-    def _consider(self, frame: Frame, track: TrackedBox, overlap: float) -> None:
-        """Queue, replace or skip one admissible view."""
+    def _consider(self, frame: Frame, track: TrackedBox, overlap: float,
+                  in_frame: frozenset[int]) -> None:
+        """Queue, replace or skip one admissible view (``in_frame``: the frame's track ids)."""
         waiting = self._queue.get(track.track_id)
         last = self._described.get(track.track_id)
         if track.track_id in self._described:
@@ -229,7 +234,7 @@ class KeyframeSelector:
         if waiting is None and not due and last is not None:
             if ceiling < self.config.better_view * last[1]:
                 return
-        crop = self._cut(frame, track, overlap)
+        crop = self._cut(frame, track, overlap, in_frame)
         if waiting is not None:
             if crop.quality > waiting.quality:
                 self._queue[track.track_id] = crop  # keeps its place in the queue
@@ -250,11 +255,13 @@ class KeyframeSelector:
         self.stats.queued += 1
         self._ready.notify()
 
-    def _cut(self, frame: Frame, track: TrackedBox, overlap: float) -> Crop:
+    def _cut(self, frame: Frame, track: TrackedBox, overlap: float,
+             in_frame: frozenset[int]) -> Crop:
         x1, y1, x2, y2 = (int(round(v)) for v in track.box)
         image = np.ascontiguousarray(frame.image[max(0, y1):y2, max(0, x1):x2])
         quality = view_quality(image, y2 - y1, track.score, overlap, self.config)
-        return Crop(track.track_id, frame.index, frame.t, track.box, image, quality)
+        return Crop(track.track_id, frame.index, frame.t, track.box, image, quality,
+                    in_frame - {track.track_id}, track.predecessor)
 
     def _remember(self, track_id: int, t: float, quality: float) -> None:
         self._described[track_id] = (t, quality)

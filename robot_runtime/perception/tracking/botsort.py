@@ -387,4 +387,5 @@ class Tracker:
         return TrackedBox(
             track_id=track.track_id, box=track.xyxy, score=track.score, state=track.state,
             hits=track.hits, age_frames=self._frame - track.start_frame,
+            predecessor=self.continuations.predecessor(track.track_id),
         )

@@ -48,6 +48,10 @@ class Continuations:
     def __len__(self) -> int:
         return len(self._ended)
 
+    def hint_count(self) -> int:
+        """How many new tracks' hints are remembered (at most :data:`MAX_LINKS`)."""
+        return len(self._links)
+
     def ended(self, tracks: Sequence[LiveTrack]) -> None:
         """Tracks the tracker just removed (their lost buffer ran out) become candidates."""
         if self.window_frames <= 0:
