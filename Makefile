@@ -89,7 +89,7 @@ demo: models
 	$(BIN)/tdsp hil demo --out out/demo
 
 test: install models .cache/systools
-	$(BIN)/python -m pytest -q tests
+	$(BIN)/python -m pytest -q --durations=15 tests
 
 bench: install
 	$(BIN)/python -m tests.bench

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import os
 import sys
@@ -13,7 +14,14 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 def main(argv: list[str]) -> int:
     here = Path(__file__).parent
-    areas = argv or sorted(p.stem.removeprefix("bench_") for p in here.glob("bench_*.py"))
+    known = sorted(p.stem.removeprefix("bench_") for p in here.glob("bench_*.py"))
+    parser = argparse.ArgumentParser(prog="python -m tests.bench", description=__doc__)
+    parser.add_argument("areas", nargs="*", metavar="AREA",
+                        help=f"benchmarks to run (default: all): {', '.join(known)}")
+    areas = parser.parse_args(argv).areas or known
+    unknown = sorted(set(areas) - set(known))
+    if unknown:
+        parser.error(f"unknown area {', '.join(unknown)}; choose from {', '.join(known)}")
     rows: list[tuple[str, str, str, str, str]] = []
     failed = []
     for area in areas:
