@@ -205,9 +205,27 @@ def test_communication_off_means_no_swarm_exchange(tmp_path: Path, communication
     (tmp_path / "robot.toml").write_text(text)
     config = load_config(tmp_path / "robot.toml")
     assert config.exchange.enabled is communication
+    assert config.exchange.range_m == 3.0  # the default: six-people's radio
     steps = [name for name, _, _ in App(config).steps()]
     assert ("swarm exchange" in steps) is communication
     assert steps[:5] == ["store", "models", "base", "camera", "query socket"]
+
+
+def test_the_robots_sync_as_far_as_the_scenario_s_radio_reaches(tmp_path: Path) -> None:
+    """rooms has a site-wide radio (60 m): with the daemon's own 3 m sync range its robots, one
+    per room, never synced in 300 s (seed 0: 0 clusters received, the same metrics as
+    rooms-nocomm)."""
+    from hil.runner.methods import robot_config
+    from hil.world.scenario import load_scenario
+    from robot_runtime.config import load_config
+
+    rooms = load_scenario("rooms")
+    text = robot_config("td-sp", 0, 3, tmp_path, "sim:///x?robot=0", "pty:///dev/null",
+                        "relay:///x?robot=0", tmp_path / "q.sock", "fp32", 320, 5.0,
+                        range_m=rooms.communication.range_m)
+    (tmp_path / "robot.toml").write_text(text)
+    assert load_config(tmp_path / "robot.toml").exchange.range_m == rooms.communication.range_m
+    assert rooms.communication.range_m >= rooms.venue.width_m
 
 
 def test_minutes_compare_as_simulated_duration(tmp_path: Path) -> None:

@@ -29,12 +29,13 @@ def robot_config(method: str, robot: int, seed: int, data_dir: Path, camera_url:
                  base_url: str, transport: str, query_socket: Path, detector: str,
                  input_size: int, fps: float,
                  overrides: Mapping[str, Mapping[str, Any]] | None = None,
-                 communication: bool = True) -> str:
+                 communication: bool = True, range_m: float = 3.0) -> str:
     """The TOML configuration of HIL robot ``robot`` for ``method``, then ``overrides``.
 
     ``communication`` is the scenario's ``[communication] enabled``: without it the daemon does
     not start the swarm exchange at all (no announces, no sync), rather than talking to a radio
-    that drops everything.
+    that drops everything. ``range_m`` is the scenario's radio range: the daemon syncs with the
+    peers it hears within it (``exchange.range_m``, as a deployment sets it to its radio's).
     """
     sections: dict[str, dict[str, Any]] = {
         "robot": {"id": f"r{robot}", "data_dir": data_dir},
@@ -47,7 +48,8 @@ def robot_config(method: str, robot: int, seed: int, data_dir: Path, camera_url:
         # IDF1 0.59 (more switches: 4 vs 1; clustering joins the fragments).
         "tracker": {"track_high": 0.3, "new_track": 0.3},
         "describer": {"name": "attributes", "phrasing": "varied", "seed": seed * 1000 + robot},
-        "exchange": {"enabled": communication, "transport": transport, "share_images": True},
+        "exchange": {"enabled": communication, "transport": transport, "share_images": True,
+                     "range_m": range_m},
         "query": {"socket": query_socket},
         "exploration": {"seed": seed * 1000 + robot},
         "pipeline": {"scheduling": "lockstep"},

@@ -164,7 +164,7 @@ def _start_daemon(request: RunRequest, scenario: Scenario, seed: int, rid: int, 
         query_socket=runtime / f"r{rid}.sock", detector=request.detector,
         input_size=request.input_size, fps=scenario.camera.fps,
         overrides=parse_overrides(request.overrides),
-        communication=scenario.communication.enabled)
+        communication=scenario.communication.enabled, range_m=scenario.communication.range_m)
     (data_dir / "robot.toml").write_text(config)
     return _spawn(data_dir)
 
