@@ -157,13 +157,16 @@ def test_a_failing_handler_returns_an_error(short_dir: Path) -> None:
     def broken(method: str, params: dict) -> object:
         if method == "boom":
             raise RuntimeError("handler bug")
+        if method == "unencodable":
+            return {(1, 2): "a tuple key JSON cannot hold"}
         return "fine"
 
     with QueryServer(short_dir / "b.sock", broken) as server, QueryClient(server.path) as client:
-        with pytest.raises(RemoteError) as info:
-            client.call("boom")
-        assert info.value.code == -32603
-        assert client.call("other") == "fine"
+        for method in ("boom", "unencodable"):
+            with pytest.raises(RemoteError) as info:
+                client.call(method)
+            assert info.value.code == -32603
+            assert client.call("other") == "fine"  # the same connection goes on
 
 
 def test_stale_socket_removed_live_socket_and_plain_file_refused(short_dir: Path) -> None:

@@ -67,7 +67,9 @@ def dispatch(handler: Handler, raw: bytes) -> bytes:
     if not isinstance(params, dict):
         return error_reply(request_id, INVALID_PARAMS, "params: expected an object")
     try:
-        result = handler(request["method"], params)
+        # The reply is encoded inside the guard too: a result JSON cannot hold (a dict with
+        # tuple keys) is a handler bug like any other, not a reason to drop the connection.
+        return _line({"id": request_id, "result": handler(request["method"], params)})
     except MethodNotFound as error:
         return error_reply(request_id, METHOD_NOT_FOUND, str(error))
     except InputError as error:
@@ -77,7 +79,6 @@ def dispatch(handler: Handler, raw: bytes) -> bytes:
     except Exception as error:  # a handler bug must not take the server down
         logger.exception("query handler failed on %s", request["method"])
         return error_reply(request_id, INTERNAL_ERROR, f"internal error: {type(error).__name__}")
-    return _line({"id": request_id, "result": result})
 
 
 def remove_stale_socket(path: Path) -> None:
