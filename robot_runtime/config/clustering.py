@@ -36,7 +36,7 @@ class ClusteringConfig(Section):
         description="Visual mode: cosine to a cluster's visual centroid above which a track joins",
     )
     hybrid_threshold: float = Field(
-        2.0, ge=-5, le=5, description="Hybrid mode: combined score above which a track joins"
+        1.75, ge=-5, le=5, description="Hybrid mode: combined score above which a track joins"
     )
     evidence: Literal["learned", "fixed"] = Field(
         "learned",
@@ -44,7 +44,7 @@ class ClusteringConfig(Section):
         "describer confuses values: same-track pairs, co-visible tracks) or the 'fixed' rule",
     )
     evidence_prior: float = Field(
-        50.0, gt=0, le=1e6, description="Hybrid, learned evidence: pseudo-pairs of each prior"
+        300.0, gt=0, le=1e6, description="Hybrid, learned evidence: pseudo-pairs of each prior"
     )
     evidence_save_s: float = Field(
         60.0, ge=1, le=86_400,
