@@ -272,5 +272,13 @@ def test_a_run_records_the_commit_that_made_it(tmp_path: Path) -> None:
     assert code_version(tmp_path) == head
     (tmp_path / "untracked.txt").write_text("b")  # untracked files do not make it dirty
     assert code_version(tmp_path) == head
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "cell.json").write_text("{}")
+    subprocess.run([*git, "add", "docs/cell.json"], check=True)
+    subprocess.run([*git, "commit", "-q", "-m", "two"], check=True)
+    head = subprocess.run([*git, "rev-parse", "--short=12", "HEAD"], check=True,
+                          capture_output=True, text=True).stdout.strip()
+    (tmp_path / "docs" / "cell.json").write_text('{"recorded": 1}')  # a grid's record
+    assert code_version(tmp_path) == head
     (tmp_path / "f.txt").write_text("changed")
     assert code_version(tmp_path) == f"{head}+dirty"
