@@ -74,3 +74,28 @@ def test_seen_observations_and_summaries_due_are_bounded_and_debounced() -> None
     assert t.take_due(11.0, 2.0, None) == []
     assert [s.cluster_id for s in t.take_due(12.0, 2.0, None)] == ["r1:c1"]
     assert t.take_due(20.0, 2.0, None) == []  # no longer due
+
+
+def test_a_held_id_is_never_resolved_away_by_an_old_alias() -> None:
+    # r1:c2 is absorbed into r1:c1 (alias c2 -> c1), then c1's state takes c2's id (a peer's
+    # merge named c2 the survivor): alias c1 -> c2. The held id must resolve to itself, not
+    # around the cycle to an id nobody holds (which let a cluster be matched against itself).
+    t = table()
+    a, b = state("r1:c1"), state("r1:c2")
+    t.put(a)
+    t.put(b)
+    t.fold(a, b, now=1.0)
+    t.rename(a, "r1:c2")
+    assert t.resolve("r1:c2") == "r1:c2" and t.live("r1:c2") is a
+    assert t.resolve("r1:c1") == "r1:c2" and t.live("r1:c1") is a
+    t.put(state("r1:c1"))  # the old id held again: its alias no longer applies
+    assert t.live("r1:c1") is t["r1:c1"] and t.live("r1:c1") is not a
+
+
+def test_a_cluster_folded_into_itself_changes_nothing() -> None:
+    t = table()
+    a = state("r1:c1", members=2)
+    t.put(a)
+    t.fold(a, a, now=1.0)
+    assert t["r1:c1"] is a and "r1:c1" in t.index and a.member_count == 2 and len(t) == 1
+    assert t.resolve("r1:c1") == "r1:c1"

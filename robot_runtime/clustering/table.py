@@ -10,6 +10,7 @@ constants of :mod:`.engine` and the ``[clustering]`` limits).
 
 from __future__ import annotations
 
+import logging
 from collections import OrderedDict
 from collections.abc import Callable, Iterator
 
@@ -19,6 +20,8 @@ from robot_runtime.clustering.index import ClusterIndex
 from robot_runtime.clustering.state import BoundedMap, ClusterState, TrackKey, TrackRegistry
 from tdsp_core.types import ClusterRecord
 from tdsp_core.votes import Votes
+
+logger = logging.getLogger(__name__)
 
 #: Recently seen observation ids (duplicates from the swarm are ignored).
 SEEN_OBSERVATIONS = 20_000
@@ -70,8 +73,11 @@ class ClusterTable:
         return [state.record() for state in self._clusters.values()]
 
     def resolve(self, cluster_id: str) -> str:
-        """Follow absorbed-cluster aliases to the live id (bounded chain)."""
+        """Follow absorbed-cluster aliases to the live id (bounded chain); a held id is its
+        own live id, whatever alias it once had (an id absorbed, then held again by a rename)."""
         for _ in range(MAX_ALIAS_CHAIN):
+            if cluster_id in self._clusters:
+                return cluster_id
             nxt = self._aliases.get(cluster_id)
             if nxt is None:
                 return cluster_id
@@ -104,6 +110,7 @@ class ClusterTable:
         if state.cluster_id not in self._clusters and len(self._clusters) >= self.max_clusters:
             self.drop_stalest()
         self._clusters[state.cluster_id] = state
+        self._aliases.pop(state.cluster_id, None)
         self.reindex(state)
 
     def reindex(self, state: ClusterState) -> None:
@@ -148,7 +155,11 @@ class ClusterTable:
     def fold(self, survivor: ClusterState, absorbed: ClusterState, now: float,
              note: str = "") -> None:
         """Merge ``absorbed`` into ``survivor``: members, tracks, alias; summary due; ``note``
-        (why) kept with the survivor's merge explanations."""
+        (why) kept with the survivor's merge explanations. A cluster folded into itself is
+        left as it is (folding it would drop its state and keep its index row)."""
+        if survivor is absorbed or survivor.cluster_id == absorbed.cluster_id:
+            logger.warning("cluster %s not folded into itself", survivor.cluster_id)
+            return
         survivor.absorb(absorbed, note)
         for key in absorbed.tracks:
             entry = self.tracks.get(key)
@@ -164,11 +175,14 @@ class ClusterTable:
     def rename(self, state: ClusterState, new_id: str) -> None:
         """Give a held cluster another id (a peer's merge named a survivor unknown here)."""
         old_id = state.cluster_id
+        if new_id == old_id:
+            return
         self._clusters.pop(old_id)
         self.index.remove(old_id)
         state.cluster_id = new_id
         state.revision += 1
         self._clusters[new_id] = state
+        self._aliases.pop(new_id, None)
         for key in state.tracks:
             entry = self.tracks.get(key)
             if entry is not None:
@@ -179,6 +193,8 @@ class ClusterTable:
         self.reindex(state)
 
     def alias(self, absorbed: str, into: str) -> None:
+        if absorbed == into:
+            return
         self._aliases[absorbed] = into
         while len(self._aliases) > ALIASES:
             self._aliases.popitem(last=False)
