@@ -15,6 +15,7 @@ import pytest
 
 from robot_runtime.swarm import codec
 from robot_runtime.swarm.auth import Envelope, _derive
+from tdsp_core.types import MergeRecord
 from tests.clustering_fakes import PEOPLE, observation
 from tests.swarm_robots import KEY, QueueRadio, Robot, exchange_config, run, scripted
 
@@ -234,3 +235,22 @@ def test_a_broken_transport_never_stops_the_caller(tmp_path: Path) -> None:
     assert robot.exchange.stats.send_failures == 3  # the announces
     robot.observe(PEOPLE["green"], track_id=1)
     assert len(robot.identities()) == 2
+
+
+def test_self_merge_record_is_dropped_and_the_rest_of_its_chunk_taken(
+    pair: tuple[QueueRadio, Robot, Robot],
+) -> None:
+    """A merge record naming one cluster twice is meaningless and the store refuses it; before the
+    fix the whole chunk was refused, so its observations were asked for again forever."""
+    radio, a, _ = pair
+    body = codec.unpack(chunk_for("a", "eve", range(1, 4)))
+    body["ranges"] = {"eve": [0, 4]}
+    body["merges"] = [codec.encode_merge(MergeRecord("eve:c1", "eve:c1", 3.0, "eve", 4))]
+    radio.inject("a", "sync", Envelope(KEY, "eve", 0, 60_000).seal(codec.SYNC_CHUNK,
+                                                                    codec.pack(body)))
+    a.tick()
+    assert a.exchange.stats.dropped == {"self_merge": 1}
+    assert a.store.version_vector()["eve"] == 4
+    for seq in range(1, 4):
+        obs_id = observation(seq, PEOPLE["pink"], track_id=1, origin="eve").obs_id
+        assert a.store.has_observation(obs_id)

@@ -298,7 +298,9 @@ class Exchange:
 
         A range is usable when this store already holds its origin up to ``from``. An origin
         whose data the sink refuses (for example an embedding of another size) is not recorded,
-        so nothing is marked held that was not stored.
+        so nothing is marked held that was not stored. A merge record whose cluster absorbs
+        itself says nothing: it is dropped (counted ``self_merge``) and the rest is taken, so
+        one such record does not make the whole chunk be asked for again and again.
         """
         if chunk.to != self.robot_id:
             return
@@ -310,6 +312,12 @@ class Exchange:
         self.stats.ranges_skipped += len(chunk.ranges) - len(usable)
         groups, failed = self._new_groups(chunk, usable)
         merges = [m for m in chunk.merges if m.origin in usable and m.origin not in failed]
+        for merge in merges:  # meaningless, and the store refuses it: drop it, take the rest
+            if merge.absorbed == merge.into:
+                self.stats.drop("self_merge")
+                logger.warning("merge %s:%d from %s names one cluster twice (%s): dropped",
+                               merge.origin, merge.seq, sender, merge.into)
+        merges = [m for m in merges if m.absorbed != m.into]
         if groups or merges:
             try:
                 failed |= self._sink.apply_remote(groups, merges)
