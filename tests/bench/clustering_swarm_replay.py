@@ -17,8 +17,14 @@ BCubed precision / recall / F1 and fragmentation (:mod:`hil.metrics`); observati
 person are their own identity. Tune on runs of tuning seeds only: a run of another seed is
 refused.
 
+``--oracle stated|all`` is a diagnosis, not a method: each observation of a person gets that
+person's true attributes (``stated``: only on the slots the describer stated, so its coverage
+is kept and its errors are gone; ``all``: every slot), worded canonically and embedded, slot
+confidence 1. The gap between a replay and its oracle is what the describer's errors cost the
+clustering; what is left is the clustering's own.
+
 ``python -m tests.bench.clustering_swarm_replay RUN [RUN ...] [--set KEY=VALUE ...]
-[--alone]``
+[--alone] [--oracle stated|all]``
 """
 
 from __future__ import annotations
@@ -31,16 +37,21 @@ import math
 import sys
 from collections import defaultdict
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
+
+import numpy as np
 
 from hil.metrics.bcubed import bcubed
 from hil.metrics.purity import fragmentation
 from hil.seeds import require_tuning_seeds
 from hil.world.scenario import load_scenario
+from hil.world.simulation import World
 from robot_runtime.clustering.engine import ClusterEngine
 from robot_runtime.config.clustering import ClusteringConfig
+from robot_runtime.perception.describers.phrasing import canonical_sentence
 from robot_runtime.summaries import ConsensusSummarizer
+from tdsp_core.attributes import PersonAttributes
 from tdsp_core.types import MergeRecord, Observation
 from tests.bench.clustering_eval import minilm_embedder
 from tests.bench.clustering_replay import _robot_observations, clustering_config
@@ -116,9 +127,33 @@ def _metrics(robot: Robot, truth: dict[str, int | None], people: list[int]) -> d
             "clusters": float(len(labels))}
 
 
+def _oracle(stream: list[Observation], truth: dict[str, int | None],
+            cast: dict[int, PersonAttributes], embed, mode: str) -> list[Observation]:
+    """``stream`` with each person's observations described by their true attributes."""
+    out = []
+    for obs in stream:
+        person = truth.get(obs.obs_id)
+        if person is None:
+            out.append(obs)
+            continue
+        true = cast[person]
+        if mode == "stated":
+            true = PersonAttributes(**{
+                f.name: getattr(true, f.name) if getattr(obs.attributes, f.name) is not None
+                else None for f in fields(PersonAttributes)})
+        text = canonical_sentence(true)
+        vector = np.asarray(embed([text])[0], dtype=np.float32)
+        confidence = {f.name: 1.0 for f in fields(PersonAttributes)
+                      if getattr(true, f.name) is not None}
+        out.append(replace(obs, attributes=true, text=text, embedding=vector,
+                           slot_confidence=confidence))
+    return out
+
+
 def replay(run: Path, config: ClusteringConfig, embed, exchange_every: float,
-           radio: bool = True) -> dict[str, float]:
-    """Mean metrics over robots of one run replayed with ``config``."""
+           radio: bool = True, oracle: str | None = None) -> dict[str, float]:
+    """Mean metrics over robots of one run replayed with ``config`` (``oracle``: see the
+    module's docstring)."""
     meta = json.loads((run / "metrics.json").read_text())
     require_tuning_seeds([meta["seed"]], f"re-clustering {run}")
     scenario = load_scenario(meta["scenario"])
@@ -127,8 +162,12 @@ def replay(run: Path, config: ClusteringConfig, embed, exchange_every: float,
         row = json.loads(line)
         truth[row["obs_id"]] = row.get("gt_id")
     people = sorted({gt for gt in truth.values() if gt is not None})
+    cast = ({pid: attrs for pid, attrs, _ in World(scenario, seed=meta["seed"])
+             .people_attributes()} if oracle else {})
     robots = []
     for name, stream in sorted(_robot_observations(run).items()):
+        if oracle:
+            stream = _oracle(stream, truth, cast, embed, oracle)
         seqs = itertools.count(1)  # the merge-record counter a store would keep
         engine = ClusterEngine(config, name, embed, ConsensusSummarizer(),
                                summary_debounce_s=2.0, next_seq=lambda seqs=seqs: next(seqs))
@@ -172,12 +211,14 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--exchange-every", type=float, default=2.0,
                         help="how often robots in range exchange [simulated s]")
     parser.add_argument("--alone", action="store_true", help="also replay without radio")
+    parser.add_argument("--oracle", choices=("stated", "all"),
+                        help="diagnosis: true attributes instead of the describer's")
     args = parser.parse_args(argv)
     config = clustering_config(args.set)
     embed = minilm_embedder()
     for run in args.runs:
         for radio in (True, False) if args.alone else (True,):
-            result = replay(run, config, embed, args.exchange_every, radio)
+            result = replay(run, config, embed, args.exchange_every, radio, args.oracle)
             cells = "  ".join(f"{k} {v:.3f}" for k, v in result.items())
             print(f"{run.name:<20} {'radio' if radio else 'alone':<6} {cells}", flush=True)
     return 0
