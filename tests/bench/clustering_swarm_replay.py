@@ -17,14 +17,16 @@ BCubed precision / recall / F1 and fragmentation (:mod:`hil.metrics`); observati
 person are their own identity. Tune on runs of tuning seeds only: a run of another seed is
 refused.
 
-``--oracle stated|all`` is a diagnosis, not a method: each observation of a person gets that
-person's true attributes (``stated``: only on the slots the describer stated, so its coverage
-is kept and its errors are gone; ``all``: every slot), worded canonically and embedded, slot
-confidence 1. The gap between a replay and its oracle is what the describer's errors cost the
-clustering; what is left is the clustering's own.
+``--oracle stated|all|slots`` is a diagnosis, not a method: each observation of a person gets
+that person's true attributes (``stated``: only on the slots the describer stated, so its
+coverage is kept and its errors are gone; ``all``: every slot), worded canonically and
+embedded, slot confidence 1 (``slots``: as ``stated`` but the describer's own sentence and
+embedding are kept, so only the slot evidence is corrected). The gap between a replay and its
+oracle is what the describer's errors cost the clustering; what is left is the clustering's
+own.
 
 ``python -m tests.bench.clustering_swarm_replay RUN [RUN ...] [--set KEY=VALUE ...]
-[--alone] [--oracle stated|all]``
+[--alone] [--oracle stated|all|slots]``
 """
 
 from __future__ import annotations
@@ -137,12 +139,14 @@ def _oracle(stream: list[Observation], truth: dict[str, int | None],
             out.append(obs)
             continue
         true = cast[person]
-        if mode == "stated":
+        if mode in ("stated", "slots"):
             true = PersonAttributes(**{
                 f.name: getattr(true, f.name) if getattr(obs.attributes, f.name) is not None
                 else None for f in fields(PersonAttributes)})
-        text = canonical_sentence(true)
-        vector = np.asarray(embed([text])[0], dtype=np.float32)
+        text, vector = obs.text, obs.embedding
+        if mode != "slots":
+            text = canonical_sentence(true)
+            vector = np.asarray(embed([text])[0], dtype=np.float32)
         confidence = {f.name: 1.0 for f in fields(PersonAttributes)
                       if getattr(true, f.name) is not None}
         out.append(replace(obs, attributes=true, text=text, embedding=vector,
@@ -211,7 +215,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--exchange-every", type=float, default=2.0,
                         help="how often robots in range exchange [simulated s]")
     parser.add_argument("--alone", action="store_true", help="also replay without radio")
-    parser.add_argument("--oracle", choices=("stated", "all"),
+    parser.add_argument("--oracle", choices=("stated", "all", "slots"),
                         help="diagnosis: true attributes instead of the describer's")
     args = parser.parse_args(argv)
     config = clustering_config(args.set)
