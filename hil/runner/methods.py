@@ -27,7 +27,7 @@ METHODS: dict[str, dict[str, dict[str, Any]]] = {
 
 def robot_config(method: str, robot: int, seed: int, data_dir: Path, camera_url: str,
                  base_url: str, transport: str, query_socket: Path, detector: str,
-                 input_size: int, fps: float,
+                 input_size: int, fps: float, hfov_deg: float = 58.0,
                  overrides: Mapping[str, Mapping[str, Any]] | None = None,
                  communication: bool = True, range_m: float = 3.0) -> str:
     """The TOML configuration of HIL robot ``robot`` for ``method``, then ``overrides``.
@@ -36,10 +36,11 @@ def robot_config(method: str, robot: int, seed: int, data_dir: Path, camera_url:
     not start the swarm exchange at all (no announces, no sync), rather than talking to a radio
     that drops everything. ``range_m`` is the scenario's radio range: the daemon syncs with the
     peers it hears within it (``exchange.range_m``, as a deployment sets it to its radio's).
+    ``hfov_deg`` is the rendered camera's field of view, as a deployment sets its camera's.
     """
     sections: dict[str, dict[str, Any]] = {
         "robot": {"id": f"r{robot}", "data_dir": data_dir},
-        "camera": {"url": camera_url, "fps": fps},
+        "camera": {"url": camera_url, "fps": fps, "hfov_deg": hfov_deg},
         "base": {"url": base_url},
         "detector": {"model": detector, "input_size": input_size},
         # The packaged detector scores rendered figures low (median ~0.36): with BoT-SORT's

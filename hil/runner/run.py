@@ -163,6 +163,7 @@ def _start_daemon(request: RunRequest, scenario: Scenario, seed: int, rid: int, 
         transport=f"relay://{server.socket_path}?robot={rid}",
         query_socket=runtime / f"r{rid}.sock", detector=request.detector,
         input_size=request.input_size, fps=scenario.camera.fps,
+        hfov_deg=scenario.camera.hfov_deg,
         overrides=parse_overrides(request.overrides),
         communication=scenario.communication.enabled, range_m=scenario.communication.range_m)
     (data_dir / "robot.toml").write_text(config)

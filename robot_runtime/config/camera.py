@@ -14,6 +14,10 @@ class CameraConfig(Section):
         description="Frame source: v4l2:///dev/videoN, file://clip.mp4, ros2:///topic, sim://...",
     )
     fps: float = Field(10.0, gt=0, le=120, description="Requested frame rate [frames/s]")
+    hfov_deg: float = Field(
+        60.0, gt=10, lt=170,
+        description="Horizontal field of view [deg]: the tracker turns the base's yaw change "
+        "between two frames into the image shift it causes (tracker.cmc_odometry)")
     width: int = Field(0, ge=0, le=7680, description="Requested width, 0 = device default [px]")
     height: int = Field(0, ge=0, le=4320, description="Requested height, 0 = device default [px]")
     stall_timeout_s: float = Field(

@@ -32,6 +32,12 @@ class TrackerConfig(Section):
     cmc_downscale: int = Field(
         2, ge=1, le=8, description="CMC works on the frame shrunk by this factor"
     )
+    cmc_odometry: bool = Field(
+        True,
+        description="CMC starts from the image shift the base's odometry yaw change predicts "
+        "(camera.hfov_deg), and falls back to it when the flow fit fails: a robot turning in "
+        "place moves the scene further between frames than optical flow finds on its own",
+    )
     appearance: bool = Field(False, description="Use a colour-histogram appearance cue")
     # BoT-SORT's 0.5 / 0.25 suit deep re-id features; the colour histogram needs a stricter
     # look-alike test and may bridge wider gaps (measured on three HIL sequences).

@@ -215,7 +215,8 @@ class App:
         self.camera = open_frame_source(self.config.camera)
         fps = float(self.camera.fps or self.config.camera.fps)
         self.perception = FramePerception(self.config.tracker, self.config.keyframes,
-                                          started(self._detector, "detector"), fps, self.status)
+                                          started(self._detector, "detector"), fps, self.status,
+                                          hfov_deg=self.config.camera.hfov_deg, yaw=self._yaw)
 
     def _close_camera(self) -> None:
         started(self.camera, "camera").close()
@@ -242,6 +243,13 @@ class App:
 
     def _close_exchange(self) -> None:
         started(self.exchange, "swarm exchange").close()
+
+    def _yaw(self) -> float | None:
+        """The base's latest odometry heading [rad], ``None`` with no base or no odometry yet."""
+        from firmware_bridge.messages import Odometry
+
+        latest = self.link.latest.get(Odometry) if self.link is not None else None
+        return latest.theta if isinstance(latest, Odometry) else None
 
     def _pose(self) -> tuple[float, float, float]:
         from firmware_bridge.messages import Odometry

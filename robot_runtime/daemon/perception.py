@@ -11,6 +11,7 @@ continuation hint, taken when the crop was cut, so the identity thread reads no 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import asdict
 
 from robot_runtime.config.keyframes import KeyframesConfig
@@ -31,12 +32,17 @@ class FramePerception:
         detector: the person detector.
         fps: the camera's frame rate [frames/s].
         status: where timings and counts go.
+        hfov_deg: the camera's horizontal field of view [deg].
+        yaw: the base's odometry heading now [rad] (``None`` while unknown), read once per
+            frame for the tracker's camera-motion compensation; ``None``: no base.
     """
 
     def __init__(self, tracker: TrackerConfig, keyframes: KeyframesConfig, detector: Detector,
-                 fps: float, status: DaemonStatus) -> None:
+                 fps: float, status: DaemonStatus, hfov_deg: float = 60.0,
+                 yaw: Callable[[], float | None] | None = None) -> None:
         self._detector = detector
-        self._tracking = TrackingStage(tracker, fps)
+        self._tracking = TrackingStage(tracker, fps, hfov_deg=hfov_deg)
+        self._yaw = yaw
         self.keyframes = KeyframeSelector(keyframes)
         self._status = status
 
@@ -45,7 +51,8 @@ class FramePerception:
         start = time.perf_counter()
         detections = self._detector.detect(frame.image)
         detected = time.perf_counter()
-        tracks = self._tracking.step(frame, detections)
+        tracks = self._tracking.step(frame, detections,
+                                     self._yaw() if self._yaw is not None else None)
         self.keyframes.offer(frame, tracks)
         done = time.perf_counter()
         self._status.time("detect", detected - start)

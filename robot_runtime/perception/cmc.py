@@ -7,11 +7,20 @@ downscaled grey frame, capped at ``max_corners`` so the cost is bounded, tracked
 Lucas-Kanade, and a RANSAC fit of a partial affine (rotation, uniform scale, translation).
 Corners inside people boxes are masked out, since people move on their own. The result feeds
 ``Tracker.update(..., warp=...)``.
+
+A robot turning in place shifts the whole scene further than the flow finds on its own: at
+0.8 rad/s and 2.5 frames/s a 58 deg camera sees the scene move ~190 px between frames, and on
+rendered HIL runs the fit then failed on 86 % of turning frames and fell back to the identity.
+The robot knows how far it turned (its base's odometry), so :meth:`SparseFlowCMC.estimate`
+takes the shift that yaw change predicts (:func:`yaw_shift`): the flow starts there; when that
+fit fails, the flow alone is tried (odometry that lags a frame predicts a turn that has just
+ended), and when both fail that pure translation stands in for the identity.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -25,6 +34,8 @@ logger = logging.getLogger(__name__)
 
 #: Fewer tracked corners than this and the estimate is not trusted (identity is returned).
 MIN_INLIERS = 8
+#: A yaw change larger than this between two frames is an odometry reset, not a turn [rad].
+MAX_YAW_STEP = math.radians(60.0)
 
 
 @dataclass(slots=True)
@@ -34,6 +45,20 @@ class CMCStats:
     frames: int = 0
     estimated: int = 0
     fallbacks: int = 0  # frames where too few corners or no fit gave the identity
+    predicted: int = 0  # frames where the fit failed and the odometry's shift stood in
+
+
+def yaw_shift(yaw_change: float, width: int, hfov_deg: float) -> float | None:
+    """The horizontal image shift [px] of the scene when the camera turns by ``yaw_change``.
+
+    Pinhole camera on a base turning about its vertical axis: ``f tan(yaw_change)`` with
+    ``f = (width / 2) / tan(hfov / 2)``; turning left (counter-clockwise, positive) moves the
+    scene right (positive). ``None`` for a change over :data:`MAX_YAW_STEP` (a reset).
+    """
+    if not math.isfinite(yaw_change) or abs(yaw_change) > MAX_YAW_STEP:
+        return None
+    focal = (width / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
+    return focal * math.tan(yaw_change)
 
 
 def identity() -> np.ndarray:
@@ -66,7 +91,8 @@ class SparseFlowCMC:
         return cls(config.cmc_max_corners, config.cmc_downscale)
 
     def estimate(
-        self, image: np.ndarray, people: Sequence[tuple[float, float, float, float]] = ()
+        self, image: np.ndarray, people: Sequence[tuple[float, float, float, float]] = (),
+        shift: float | None = None,
     ) -> np.ndarray:
         """The affine mapping the previous frame's pixels to this frame's.
 
@@ -74,20 +100,31 @@ class SparseFlowCMC:
             image: ``(H, W, 3)`` BGR uint8 (or ``(H, W)`` grey) frame.
             people: boxes ``(x1, y1, x2, y2)`` [px] of this frame's people, masked out of the
                 corners kept for the next frame.
+            shift: the horizontal shift of the scene since the previous frame that the base's
+                yaw change predicts (:func:`yaw_shift`) [px], or ``None``: the flow starts
+                from it (then from no motion), and it stands in when both fits fail.
 
         Returns:
-            ``(2, 3)`` float64 affine; the identity on the first frame or when the fit fails.
+            ``(2, 3)`` float64 affine; on the first frame, or when the fit fails, the
+            translation by ``shift`` if given, else the identity.
         """
         grey = self._prepare(image)
         self.stats.frames += 1
         warp = identity()
-        if self._previous is not None and self._corners is not None and len(self._corners):
-            fitted = self._fit(self._previous, grey, self._corners)
-            if fitted is None:
-                self.stats.fallbacks += 1
-            else:
+        if self._previous is not None:
+            fitted = None
+            if self._corners is not None and len(self._corners):
+                fitted = self._fit(self._previous, grey, self._corners, shift)
+                if fitted is None and shift is not None:  # odometry may lag: the flow alone
+                    fitted = self._fit(self._previous, grey, self._corners)
+            if fitted is not None:
                 warp = fitted
                 self.stats.estimated += 1
+            elif shift is not None and math.isfinite(shift):
+                warp[0, 2] = shift
+                self.stats.predicted += 1
+            else:
+                self.stats.fallbacks += 1
         self._previous = grey
         self._corners = self._detect(grey, people)
         return warp
@@ -122,11 +159,20 @@ class SparseFlowCMC:
         )
 
     def _fit(
-        self, previous: np.ndarray, grey: np.ndarray, corners: np.ndarray
+        self, previous: np.ndarray, grey: np.ndarray, corners: np.ndarray,
+        shift: float | None = None,
     ) -> np.ndarray | None:
-        moved, status, _ = cv2.calcOpticalFlowPyrLK(
-            previous, grey, corners, None  # type: ignore[call-overload]
-        )
+        if shift is not None and math.isfinite(shift):
+            guess = corners.copy()
+            guess[:, :, 0] += shift / self.downscale
+            moved, status, _ = cv2.calcOpticalFlowPyrLK(
+                previous, grey, corners, guess,
+                flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
+            )
+        else:
+            moved, status, _ = cv2.calcOpticalFlowPyrLK(
+                previous, grey, corners, None  # type: ignore[call-overload]
+            )
         if moved is None or status is None:
             return None
         good = status.reshape(-1).astype(bool)
