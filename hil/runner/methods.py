@@ -27,9 +27,10 @@ METHODS: dict[str, dict[str, dict[str, Any]]] = {
 
 def robot_config(method: str, robot: int, seed: int, data_dir: Path, camera_url: str,
                  base_url: str, transport: str, query_socket: Path, detector: str,
-                 input_size: int, fps: float, hfov_deg: float = 58.0,
+                 input_size: int, fps: float,
                  overrides: Mapping[str, Mapping[str, Any]] | None = None,
-                 communication: bool = True, range_m: float = 3.0) -> str:
+                 communication: bool = True, range_m: float = 3.0,
+                 hfov_deg: float = 58.0) -> str:
     """The TOML configuration of HIL robot ``robot`` for ``method``, then ``overrides``.
 
     ``communication`` is the scenario's ``[communication] enabled``: without it the daemon does
