@@ -105,8 +105,8 @@ class SparseFlowCMC:
                 from it (then from no motion), and it stands in when both fits fail.
 
         Returns:
-            ``(2, 3)`` float64 affine; on the first frame, or when the fit fails, the
-            translation by ``shift`` if given, else the identity.
+            ``(2, 3)`` float64 affine: the identity on the first frame; when no fit is found,
+            the translation by ``shift`` if given, else the identity.
         """
         grey = self._prepare(image)
         self.stats.frames += 1
