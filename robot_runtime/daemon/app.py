@@ -42,7 +42,7 @@ from robot_runtime.daemon.steps import Step, started
 from tdsp_core.errors import EndOfStream, TdspError
 
 if TYPE_CHECKING:  # the components are imported by the steps that build them
-    from firmware_bridge.messages import BaseLink
+    from firmware_bridge.messages import BaseLink, Odometry
     from robot_runtime.daemon.identity import IdentityStage
     from robot_runtime.exploration_loop import ExplorationLoop
     from robot_runtime.ports import Detector, FrameSource
@@ -244,19 +244,23 @@ class App:
     def _close_exchange(self) -> None:
         started(self.exchange, "swarm exchange").close()
 
-    def _yaw(self) -> float | None:
-        """The base's latest odometry heading [rad], ``None`` with no base or no odometry yet."""
+    def _odometry(self) -> Odometry | None:
+        """The base's latest odometry, ``None`` with no base link or none received yet."""
         from firmware_bridge.messages import Odometry
 
         latest = self.link.latest.get(Odometry) if self.link is not None else None
-        return latest.theta if isinstance(latest, Odometry) else None
+        return latest if isinstance(latest, Odometry) else None
+
+    def _yaw(self) -> float | None:
+        """The base's latest odometry heading [rad], for the tracker's motion compensation."""
+        odometry = self._odometry()
+        return odometry.theta if odometry is not None else None
 
     def _pose(self) -> tuple[float, float, float]:
-        from firmware_bridge.messages import Odometry
-
-        latest = started(self.link, "base link").latest.get(Odometry)
-        if isinstance(latest, Odometry):
-            return (latest.x, latest.y, latest.theta)
+        started(self.link, "base link")
+        odometry = self._odometry()
+        if odometry is not None:
+            return (odometry.x, odometry.y, odometry.theta)
         return (0.0, 0.0, 0.0)
 
     # --- loops ----------------------------------------------------------------------------

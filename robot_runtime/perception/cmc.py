@@ -110,6 +110,8 @@ class SparseFlowCMC:
         """
         grey = self._prepare(image)
         self.stats.frames += 1
+        if shift is not None and not math.isfinite(shift):
+            shift = None
         warp = identity()
         if self._previous is not None:
             fitted = None
@@ -120,7 +122,7 @@ class SparseFlowCMC:
             if fitted is not None:
                 warp = fitted
                 self.stats.estimated += 1
-            elif shift is not None and math.isfinite(shift):
+            elif shift is not None:
                 warp[0, 2] = shift
                 self.stats.predicted += 1
             else:
@@ -162,17 +164,14 @@ class SparseFlowCMC:
         self, previous: np.ndarray, grey: np.ndarray, corners: np.ndarray,
         shift: float | None = None,
     ) -> np.ndarray | None:
-        if shift is not None and math.isfinite(shift):
+        guess, flags = None, 0
+        if shift is not None:  # start every corner where the odometry says it went
             guess = corners.copy()
             guess[:, :, 0] += shift / self.downscale
-            moved, status, _ = cv2.calcOpticalFlowPyrLK(
-                previous, grey, corners, guess,
-                flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
-            )
-        else:
-            moved, status, _ = cv2.calcOpticalFlowPyrLK(
-                previous, grey, corners, None  # type: ignore[call-overload]
-            )
+            flags = cv2.OPTFLOW_USE_INITIAL_FLOW
+        moved, status, _ = cv2.calcOpticalFlowPyrLK(
+            previous, grey, corners, guess, flags=flags  # type: ignore[arg-type]
+        )
         if moved is None or status is None:
             return None
         good = status.reshape(-1).astype(bool)

@@ -311,13 +311,16 @@ class Exchange:
         usable = {o for o, (start, _) in chunk.ranges.items() if mine.get(o, 0) >= start}
         self.stats.ranges_skipped += len(chunk.ranges) - len(usable)
         groups, failed = self._new_groups(chunk, usable)
-        merges = [m for m in chunk.merges if m.origin in usable and m.origin not in failed]
-        for merge in merges:  # meaningless, and the store refuses it: drop it, take the rest
-            if merge.absorbed == merge.into:
+        merges = []
+        for merge in chunk.merges:
+            if merge.origin not in usable or merge.origin in failed:
+                continue
+            if merge.absorbed == merge.into:  # meaningless, and the store refuses it
                 self.stats.drop("self_merge")
                 logger.warning("merge %s:%d from %s names one cluster twice (%s): dropped",
                                merge.origin, merge.seq, sender, merge.into)
-        merges = [m for m in merges if m.absorbed != m.into]
+                continue
+            merges.append(merge)
         if groups or merges:
             try:
                 failed |= self._sink.apply_remote(groups, merges)
