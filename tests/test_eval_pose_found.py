@@ -8,10 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hil.evaluation.describer import CropView, simulated_samples, simulated_views
+from hil.evaluation.describer import CropView, _best_match, simulated_samples, simulated_views
 from hil.evaluation.pose_found import height_bin, measure, view_name
 from robot_runtime.cli import main
 from robot_runtime.perception.body_parts import KEYPOINT_COUNT, Pose
+from tdsp_core.types import Detection
 
 
 @pytest.mark.parametrize(("degrees", "name"), [
@@ -80,3 +81,33 @@ def test_eval_describer_hil_with_the_pose_path(capsys: pytest.CaptureFixture[str
     assert main(["eval", "describer", "--set", "hil", "--pose", "blazepose", "--scenario",
                  "six-people", "--seed", "1001", "--frames", "2", "--min-height", "60"]) == 0
     assert "hil set: six-people seed 1001" in capsys.readouterr().out
+
+
+
+def test_a_person_is_matched_to_the_detection_overlapping_them_best() -> None:
+    person = (100.0, 100.0, 140.0, 200.0)
+    near, nearer = (104.0, 104.0, 144.0, 204.0), (101.0, 101.0, 141.0, 200.0)
+    assert _best_match(person, [near, nearer, (300.0, 100.0, 340.0, 200.0)]) == nearer
+    assert _best_match(person, [(120.0, 150.0, 160.0, 250.0)]) is None  # IoU 0.14 < 0.5
+    assert _best_match(person, []) is None
+
+
+def test_with_a_detector_each_person_is_cut_from_their_detection_grown_below() -> None:
+    """The robot describes the detector's box, cut as the daemon cuts it. A detector whose boxes
+    end 10 % of the person's height above the feet: every person is cut from their own box,
+    grown below by the bottom margin; with no detections nobody is scored."""
+    args = {"scenario": "six-people", "frames": 3, "seed": 1001, "min_height_px": 60}
+    truth = list(simulated_views(**args))
+    assert truth
+    short = [(x1, y1, x2, y2 - round(0.1 * (y2 - y1))) for _, _, v in truth
+             for x1, y1, x2, y2 in [v.box]]
+
+    def detect(image: np.ndarray) -> list[Detection]:
+        return [Detection(tuple(map(float, box)), 0.9) for box in short]
+
+    cut = list(simulated_views(**args, detect=detect, bottom_margin=0.2))
+    assert [v.person_id for _, _, v in cut] == [v.person_id for _, _, v in truth]
+    for (crop, _, view), box in zip(cut, short, strict=True):
+        grown = box[3] + round(0.2 * (box[3] - box[1]))
+        assert crop.shape[0] == min(grown, 480) - box[1] > view.height_px * 0.95
+    assert list(simulated_views(**args, detect=lambda image: [])) == []

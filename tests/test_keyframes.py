@@ -10,6 +10,7 @@ from robot_runtime.config.keyframes import KeyframesConfig
 from robot_runtime.perception.keyframes import (
     MAX_REMEMBERED_TRACKS,
     KeyframeSelector,
+    describe_region,
     overlap_fractions,
     sharpness,
 )
@@ -42,11 +43,30 @@ def test_a_good_view_is_queued_with_its_pixels() -> None:
     selector.offer(frame, [track(3, PERSON)])
     crop = selector.take()
     assert crop is not None and (crop.track_id, crop.frame, crop.t) == (3, 7, 0.7)
-    assert crop.image.shape == (200, 60, 3)
-    assert np.array_equal(crop.image, frame.image[100:300, 100:160])
+    # The box and a tenth of its height below it (the feet a detector's box often misses).
+    assert crop.image.shape == (220, 60, 3)
+    assert np.array_equal(crop.image, frame.image[100:320, 100:160])
     assert 0.0 < crop.quality <= 0.9
     assert selector.take() is None
     assert (selector.stats.queued, selector.stats.taken) == (1, 1)
+
+
+def test_the_describer_s_region_is_the_box_grown_below_and_clipped_to_the_frame() -> None:
+    assert describe_region((100.4, 100.0, 160.0, 300.0), (480, 640, 3), 0.1) == (100, 100, 160, 320)
+    assert describe_region((100.0, 100.0, 160.0, 300.0), (480, 640, 3), 0.0) == (100, 100, 160, 300)
+    assert describe_region((-5.0, 300.0, 60.0, 460.0), (480, 640, 3), 0.25) == (0, 300, 60, 480)
+
+
+def test_the_bottom_margin_does_not_change_the_view_s_quality() -> None:
+    """Quality is the box's: a strip of floor below it must not make a view look better."""
+    crops = []
+    for margin in (0.0, 0.3):
+        selector = KeyframeSelector(KeyframesConfig(bottom_margin=margin))
+        selector.offer(textured_frame(), [track(3, PERSON)])
+        crops.append(selector.take())
+    assert crops[0] is not None and crops[1] is not None
+    assert crops[1].image.shape[0] == 260 and crops[0].image.shape[0] == 200
+    assert crops[0].quality == crops[1].quality
 
 
 def test_a_crop_carries_its_frame_s_other_tracks_and_the_tracker_hint() -> None:

@@ -33,6 +33,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     describer.add_argument("--scenario", default="fifty-people", help="HIL scenario")
     describer.add_argument("--frames", type=int, default=24, help="HIL instants rendered")
     describer.add_argument("--min-height", type=int, default=80, help="smallest HIL crop [px]")
+    describer.add_argument("--boxes", choices=("detector", "truth"), default="detector",
+                           help="HIL crops: the default detector's boxes cut as the daemon cuts "
+                                "them (what the robot describes), or the true boxes")
     describer.add_argument("--describer", default="attributes", help="attributes or openai")
     describer.add_argument("--pose", choices=("blazepose", "none"),
                            help="[describer] pose (default: the configuration's default)")
@@ -84,12 +87,20 @@ def run_describer(args: argparse.Namespace) -> int:
         samples = [(s.crop_id, s.crop, s.labels) for s in real]
         header = f"real set: {len(real)} crops of {len({s.person for s in real})} people"
     else:
+        detect = None
+        if args.boxes == "detector":
+            from robot_runtime.config.detector import DetectorConfig
+            from robot_runtime.perception.detector import OnnxDetector
+
+            detect = OnnxDetector.from_config(DetectorConfig()).detect
         rendered = simulated_samples(args.scenario, frames=args.frames, seed=args.seed,
-                                     stride=10, min_height_px=args.min_height)
+                                     stride=10, min_height_px=args.min_height, detect=detect)
         samples = [(f"h{i:04d}", crop, labels_from_attributes(truth))
                    for i, (crop, truth) in enumerate(rendered)]
+        boxes = ("the default detector's boxes, cut as the daemon cuts them" if detect
+                 else "true boxes")
         header = (f"hil set: {args.scenario} seed {args.seed}, {len(samples)} crops >= "
-                  f"{args.min_height} px tall")
+                  f"{args.min_height} px tall, {boxes}")
     for crop_id, crop, labels in samples:
         description = describer.describe(crop)
         scores.add(labels, description.attributes)

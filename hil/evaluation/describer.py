@@ -11,18 +11,24 @@ from __future__ import annotations
 
 import json
 from collections import Counter
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Final
 
 import cv2
 import numpy as np
 
 from robot_runtime.ports import Describer
 from tdsp_core.attributes import PersonAttributes
+from tdsp_core.geometry import overlaps
+from tdsp_core.types import Detection
 
 EVAL_KEYS: tuple[str, ...] = ("upper_color", "lower_color", "upper_type", "lower_type")
 Sample = tuple[np.ndarray, PersonAttributes]
+Detect = Callable[[np.ndarray], Sequence[Detection]]
+#: A detection stands for a person when it overlaps the person's true visible box this much.
+MATCH_IOU: Final[float] = 0.5
 
 
 @dataclass
@@ -135,12 +141,25 @@ class CropView:
     at_border: bool  # the visible box touches the image edge
     view_rad: float
     speed: float  # [m/s]
+    box: tuple[int, int, int, int] = (0, 0, 0, 0)  # the true visible box [px]
+
+
+def _best_match(box: tuple[float, float, float, float],
+                detections: list[tuple[float, float, float, float]]
+                ) -> tuple[float, float, float, float] | None:
+    """The detection overlapping ``box`` best, when its IoU reaches :data:`MATCH_IOU`."""
+    if not detections:
+        return None
+    _, iou = overlaps(np.asarray([box], np.float64), np.asarray(detections, np.float64))
+    best = int(np.argmax(iou[0]))
+    return detections[best] if iou[0, best] >= MATCH_IOU else None
 
 
 def simulated_samples(scenario: str = "fifty-people", frames: int = 60, seed: int = 0,
                       stride: int = 5, robot_turn_rad_s: float = 0.35, min_height_px: int = 80,
                       min_visible: float = 0.9, margin: float = 0.05,
-                      max_samples: int | None = None) -> Iterator[Sample]:
+                      max_samples: int | None = None, detect: Detect | None = None,
+                      bottom_margin: float | None = None) -> Iterator[Sample]:
     """``(crop, truth)`` straight from the world and the renderer, without files.
 
     Robots stand and turn on the spot (``robot_turn_rad_s``) so every camera sweeps the hall;
@@ -153,9 +172,10 @@ def simulated_samples(scenario: str = "fifty-people", frames: int = 60, seed: in
         stride: world steps between rendered instants.
         robot_turn_rad_s: turn rate commanded to every robot [rad/s].
         min_height_px, min_visible, margin, max_samples: as :func:`rendered_samples`.
+        detect, bottom_margin: as :func:`simulated_views` (None: ``[keyframes]``'s default).
     """
     views = simulated_views(scenario, frames, seed, stride, robot_turn_rad_s, min_height_px,
-                            min_visible, margin, max_samples)
+                            min_visible, margin, max_samples, detect, bottom_margin)
     for crop, truth, _ in views:
         yield crop, truth
 
@@ -163,10 +183,24 @@ def simulated_samples(scenario: str = "fifty-people", frames: int = 60, seed: in
 def simulated_views(scenario: str = "fifty-people", frames: int = 60, seed: int = 0,
                     stride: int = 5, robot_turn_rad_s: float = 0.35, min_height_px: int = 80,
                     min_visible: float = 0.9, margin: float = 0.05,
-                    max_samples: int | None = None
+                    max_samples: int | None = None, detect: Detect | None = None,
+                    bottom_margin: float | None = None
                     ) -> Iterator[tuple[np.ndarray, PersonAttributes, CropView]]:
-    """As :func:`simulated_samples`, with each crop's :class:`CropView`."""
+    """As :func:`simulated_samples`, with each crop's :class:`CropView`.
+
+    ``detect`` (a person detector, image -> detections): each person is cut from the detection
+    that overlaps its true box best instead (IoU >= :data:`MATCH_IOU`; a person it misses is
+    skipped), as the daemon cuts it (:func:`~robot_runtime.perception.keyframes.describe_region`
+    with ``bottom_margin``, None: ``[keyframes]``'s default): the describer's input on the
+    robot. Without it, the true visible box grown by ``margin``: the describer alone.
+    """
     import math
+
+    from robot_runtime.config.keyframes import KeyframesConfig
+    from robot_runtime.perception.keyframes import describe_region
+
+    if bottom_margin is None:
+        bottom_margin = KeyframesConfig().bottom_margin
 
     from hil.render.renderer import Renderer
     from hil.world.scenario import load_scenario
@@ -187,11 +221,19 @@ def simulated_views(scenario: str = "fifty-people", frames: int = 60, seed: int 
             frame = renderer.render(snapshot, robot.id)
             decoded = cv2.imdecode(np.frombuffer(frame.jpeg(), np.uint8), cv2.IMREAD_COLOR)
             image = frame.image if decoded is None else decoded
+            detections = [tuple(d.box) for d in detect(image)] if detect is not None else []
             for person in frame.people:
                 x1, y1, x2, y2 = person.visible_box
                 if person.visible_fraction < min_visible or y2 - y1 < min_height_px:
                     continue
-                crop = crop_person(image, (x1, y1, x2, y2), margin)
+                if detect is None:
+                    crop = crop_person(image, (x1, y1, x2, y2), margin)
+                else:
+                    match = _best_match((x1, y1, x2, y2), detections)
+                    if match is None:
+                        continue
+                    cx1, cy1, cx2, cy2 = describe_region(match, image.shape, bottom_margin)
+                    crop = image[cy1:cy2, cx1:cx2] if cx2 - cx1 >= 2 and cy2 - cy1 >= 2 else None
                 if crop is None:
                     continue
                 state = states[person.id]
@@ -200,7 +242,8 @@ def simulated_views(scenario: str = "fifty-people", frames: int = 60, seed: int 
                 view = CropView(
                     person.id, robot.id, snapshot.step, y2 - y1, person.visible_fraction,
                     x1 <= 0 or y1 <= 0 or x2 >= cols or y2 >= rows,
-                    math.atan2(math.sin(toward), math.cos(toward)), state.speed)
+                    math.atan2(math.sin(toward), math.cos(toward)), state.speed,
+                    (int(x1), int(y1), int(x2), int(y2)))
                 yield crop, truth[person.id], view
                 count += 1
                 if max_samples is not None and count >= max_samples:

@@ -20,6 +20,8 @@ from typing import Final
 import cv2
 import numpy as np
 
+from robot_runtime.config.keyframes import KeyframesConfig
+from robot_runtime.perception.keyframes import describe_region
 from tdsp_core.attributes import VOCABULARY
 from tdsp_core.errors import InputError
 
@@ -123,16 +125,21 @@ def _video_frames(path: Path, wanted: set[int]) -> dict[int, np.ndarray]:
     return frames
 
 
-def load_real_set(testdata: Path, labels: Path = LABELS) -> list[RealSample]:
-    """Every labelled crop, cut from its source.
+def load_real_set(testdata: Path, labels: Path = LABELS,
+                  bottom_margin: float | None = None) -> list[RealSample]:
+    """Every labelled crop, cut from its source as the daemon cuts a box for the describer
+    (:func:`~robot_runtime.perception.keyframes.describe_region`).
 
     Args:
         testdata: the directory ``make install`` fills (``vtest.avi``, ``real/``).
         labels: the labels file.
+        bottom_margin: share of the box height also cut below it (None: ``[keyframes]``'s
+            default; 0: the labelled box alone).
 
     Raises:
         InputError: a source file is missing or unreadable, or a label is malformed.
     """
+    margin = KeyframesConfig().bottom_margin if bottom_margin is None else bottom_margin
     rows = read_labels(labels)
     images: dict[tuple[str, int | None], np.ndarray] = {}
     by_video: dict[str, set[int]] = {}
@@ -155,8 +162,9 @@ def load_real_set(testdata: Path, labels: Path = LABELS) -> list[RealSample]:
             if image is None:
                 raise InputError(f"{path} (frame {frame}) is missing: run `make install`")
             images[key] = image
-        x1, y1, x2, y2 = (int(row[k]) for k in ("x1", "y1", "x2", "y2"))
-        crop = np.ascontiguousarray(images[key][max(0, y1):y2, max(0, x1):x2])
+        box = tuple(float(row[k]) for k in ("x1", "y1", "x2", "y2"))
+        x1, y1, x2, y2 = describe_region(box, images[key].shape, margin)  # type: ignore[arg-type]
+        crop = np.ascontiguousarray(images[key][y1:y2, x1:x2])
         labels_of = {slot: parse_cell(slot, row[slot]) for slot in LABELLED_SLOTS}
         samples.append(RealSample(row["crop"], row["person"], crop, labels_of))
     return samples

@@ -22,6 +22,11 @@ class KeyframesConfig(Section):
     max_overlap: float = Field(
         0.3, ge=0, le=1, description="Largest fraction of a box covered by another person's box"
     )
+    bottom_margin: float = Field(
+        0.1, ge=0, le=0.5,
+        description="Share of the box height also cut below the box for the describer (a "
+                    "detector's box often ends above the feet)",
+    )
     sharpness_ref: float = Field(
         60.0, gt=0, le=10000,
         description="Variance of the Laplacian (64 px tall grey crop) that counts as half sharp",

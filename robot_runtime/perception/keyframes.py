@@ -36,6 +36,23 @@ MAX_REMEMBERED_TRACKS = 4096
 SHARPNESS_HEIGHT_PX = 64
 
 
+def describe_region(box: Box, frame_shape: tuple[int, ...], bottom_margin: float
+                    ) -> tuple[int, int, int, int]:
+    """The pixels cut for the describer, ``(x1, y1, x2, y2)`` (x2, y2 exclusive): the box, grown
+    below by ``bottom_margin`` of its height, clipped to the frame.
+
+    A person detector's box often ends at the shins (on rendered people a tenth of the boxes end
+    more than 8 % of the person's height above the feet): the describer, which finds the person's
+    extent in the pixels it gets, then reads the thighs as the hips and the shins as the shoes.
+    The margin gives it the feet back; a box that does reach the feet gains a strip of floor,
+    which the describer's foreground mask leaves out.
+    """
+    x1, y1, x2, y2 = (int(round(v)) for v in box)
+    rows, cols = frame_shape[:2]
+    grown = y2 + int(round(bottom_margin * max(0, y2 - y1)))
+    return max(0, x1), max(0, y1), min(cols, x2), min(rows, grown)
+
+
 @dataclass(frozen=True, slots=True)
 class Crop:
     """A view of one tracked person chosen for description, with what the camera side knew of
@@ -45,7 +62,8 @@ class Crop:
     frame: int
     t: float
     box: Box
-    image: np.ndarray = field(repr=False)  # (h, w, 3) uint8 BGR, a copy of the frame region
+    #: (h, w, 3) uint8 BGR, a copy of the frame region :func:`describe_region` gives
+    image: np.ndarray = field(repr=False)
     quality: float  # in (0, 1], see view_quality
     co_visible: frozenset[int] = frozenset()  # other tracks of the frame: other people
     predecessor: int | None = None  # the track this one probably continues (tracker hint)
@@ -257,9 +275,11 @@ class KeyframeSelector:
 
     def _cut(self, frame: Frame, track: TrackedBox, overlap: float,
              in_frame: frozenset[int]) -> Crop:
-        x1, y1, x2, y2 = (int(round(v)) for v in track.box)
-        image = np.ascontiguousarray(frame.image[max(0, y1):y2, max(0, x1):x2])
-        quality = view_quality(image, y2 - y1, track.score, overlap, self.config)
+        x1, y1, x2, y2 = describe_region(track.box, frame.image.shape, self.config.bottom_margin)
+        image = np.ascontiguousarray(frame.image[y1:y2, x1:x2])
+        height = int(round(track.box[3])) - int(round(track.box[1]))
+        box_rows = image[: max(1, int(round(track.box[3])) - y1)]  # the quality is the box's
+        quality = view_quality(box_rows, height, track.score, overlap, self.config)
         return Crop(track.track_id, frame.index, frame.t, track.box, image, quality,
                     in_frame - {track.track_id}, track.predecessor)
 
