@@ -111,3 +111,15 @@ def test_with_a_detector_each_person_is_cut_from_their_detection_grown_below() -
         grown = box[3] + round(0.2 * (box[3] - box[1]))
         assert crop.shape[0] == min(grown, 480) - box[1] > view.height_px * 0.95
     assert list(simulated_views(**args, detect=lambda image: [])) == []
+
+
+@pytest.mark.parametrize(("boxes", "said"), [
+    ("detector", "the default detector's boxes, cut as the daemon cuts them"),
+    ("truth", "true boxes"),
+])
+def test_eval_describer_on_rendered_crops_says_whose_boxes(
+        boxes: str, said: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["eval", "describer", "--set", "hil", "--scenario", "six-people", "--seed",
+                 "1001", "--frames", "2", "--min-height", "60", "--boxes", boxes]) == 0
+    out = capsys.readouterr().out
+    assert "six-people seed 1001" in out and said in out and "4 target slots" in out
