@@ -16,6 +16,7 @@ import os
 from pathlib import Path
 from typing import Final
 
+from robot_runtime.config.keyframes import KeyframesConfig
 from tdsp_core.errors import InputError
 
 HELD_OUT_SEED: Final[int] = 1011  # the HIL seed `--set hil` reports by default
@@ -32,7 +33,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            help=f"HIL world seed (default {HELD_OUT_SEED}, held out)")
     describer.add_argument("--scenario", default="fifty-people", help="HIL scenario")
     describer.add_argument("--frames", type=int, default=24, help="HIL instants rendered")
-    describer.add_argument("--min-height", type=int, default=80, help="smallest HIL crop [px]")
+    describer.add_argument("--min-height", type=int, default=KeyframesConfig().min_height_px,
+                           help="smallest HIL person [px] (default: the daemon's [keyframes] "
+                                "min_height_px)")
     describer.add_argument("--boxes", choices=("detector", "truth"), default="detector",
                            help="HIL crops: the default detector's boxes cut as the daemon cuts "
                                 "them (what the robot describes), or the true boxes")

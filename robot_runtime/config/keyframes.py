@@ -11,7 +11,10 @@ class KeyframesConfig(Section):
     interval_s: float = Field(
         2.0, ge=0, le=600, description="Describe a track at most once per interval [s]"
     )
-    min_height_px: int = Field(80, ge=16, le=480, description="Smallest crop worth describing [px]")
+    min_height_px: int = Field(
+        100, ge=16, le=480,
+        description="Smallest box worth describing [px] (a 1.7 m person at ~10 m, 640x480, 58 deg)",
+    )
     better_view: float = Field(
         1.3, ge=1.0, le=10, description="Quality ratio that re-describes before the interval"
     )
