@@ -109,6 +109,18 @@ def test_explain_names_matched_and_conflicted_slots() -> None:
     ]
 
 
+def test_explain_does_not_call_mixed_votes_that_lead_alike_a_conflict() -> None:
+    """Mixed votes that lead with the same value may score below 0 (every minority vote
+    counts against), but "differ hair_color brown/brown" would tell the user nothing."""
+    query = {"hair_color": {"brown": 0.6, "black": 0.4}, "upper_color": {"red": 1.0}}
+    cluster = {"hair_color": {"brown": 0.6, "gray": 0.4}, "upper_color": {"green": 1.0}}
+    matched, conflicted = SPACE.explain(query, cluster)
+    assert [(v.slot, v.value, v.cluster_value) for v in conflicted] == [
+        ("upper_color", "red", "green")
+    ]
+    assert "hair_color" not in {v.slot for v in matched}
+
+
 def test_agreement_is_vectorized_and_symmetric() -> None:
     rows = np.stack(
         [SPACE.encode_attributes(PA(upper_color=c)) for c in ("red", "green", "navy", "blue")]

@@ -252,7 +252,10 @@ class AttributeSpace:
 
         Returns:
             ``(matched, conflicted)``; a slot is matched when its expected similarity is > 0.5 and
-            conflicted when it is < 0 (neutral near-colours are in neither).
+            conflicted when it is < 0 and the two sides' leading values differ (neutral
+            near-colours are in neither; so are mixed votes that lead with the same value,
+            "brown 60 %, black 40 %" against "brown 70 %, gray 30 %": an explanation must not
+            say "differ hair_color brown/brown").
         """
         mine = self._slot_distributions(votes)
         theirs = self._slot_distributions(cluster_votes)
@@ -275,7 +278,7 @@ class AttributeSpace:
             )
             if score > 0.5:
                 matched.append(verdict)
-            elif score < 0:
+            elif score < 0 and verdict.value != verdict.cluster_value:
                 conflicted.append(verdict)
         return matched, conflicted
 
