@@ -57,6 +57,25 @@ def test_parts_of_a_standing_person() -> None:
     assert gap_columns.size and 32 < gap_columns.min() and gap_columns.max() < 48  # between hips
 
 
+def test_legs_folded_above_the_hips_are_not_seen() -> None:
+    """An upper-body crop's guessed legs (knees above the hips, ankles at hip height, as
+    BlazePose gave for real-set crop r061) are no thighs, shins or feet; one leg guessed
+    upward leaves the other leg seen."""
+    pose = standing_pose()
+    folded = pose.keypoints.copy()
+    for knee, ankle, foot in ((25, 27, 31), (26, 28, 32)):
+        folded[knee, 1], folded[ankle, 1], folded[foot, 1] = 80.0, 104.0, 106.0
+    parts = part_masks(Pose(folded, pose.visibility, pose.presence, pose.mask, pose.score),
+                       200, 80)
+    assert not any(parts.seen[p] for p in ("thighs", "shins", "feet")), parts.seen
+    assert parts.seen["torso"] and parts.seen["forearms"]
+    one = pose.keypoints.copy()
+    one[25, 1], one[27, 1], one[31, 1] = 80.0, 104.0, 106.0  # the left leg only
+    parts = part_masks(Pose(one, pose.visibility, pose.presence, pose.mask, pose.score), 200, 80)
+    assert all(parts.seen[p] for p in ("thighs", "shins", "feet")), parts.seen
+    assert not parts.masks["shins"][:, :40].any()  # only the right shin's pixels
+
+
 def test_parts_outside_the_crop_are_not_seen() -> None:
     """An upper-body crop: the same person, the crop ends at the waist (legs below it)."""
     pose = standing_pose()

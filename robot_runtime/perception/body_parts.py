@@ -47,6 +47,18 @@ MIN_VISIBILITY: Final[float] = 0.5  # ... or less likely than this to be unocclu
 GAP_CLEARANCE: Final[float] = 0.7  # the thigh gap keeps this share of a thigh radius off a bone
 MAX_KNEE_SPREAD: Final[float] = 1.6  # knees farther apart than this x the hips: legs spread
 INSIDE_MARGIN: Final[float] = 0.02  # keypoints this far outside the crop still count [share]
+#: A thigh or shin counts as seen only when its lower joint is at least this share of the torso
+#: length below its upper one. Standing and walking people's legs point down; a model that
+#: puts the knees above the hips on an upper-body crop is guessing legs that are not there.
+MIN_LEG_DROP: Final[float] = 0.25
+#: The leg bones a part rests on: a shin needs its thigh to point down, a foot its whole leg.
+LEG_CHAIN: Final[dict[str, tuple[tuple[tuple[int, int], ...], ...]]] = {
+    "thighs": (((LEFT_HIP, LEFT_KNEE),), ((RIGHT_HIP, RIGHT_KNEE),)),
+    "shins": (((LEFT_HIP, LEFT_KNEE), (LEFT_KNEE, LEFT_ANKLE)),
+              ((RIGHT_HIP, RIGHT_KNEE), (RIGHT_KNEE, RIGHT_ANKLE))),
+    "feet": (((LEFT_HIP, LEFT_KNEE), (LEFT_KNEE, LEFT_ANKLE)),
+             ((RIGHT_HIP, RIGHT_KNEE), (RIGHT_KNEE, RIGHT_ANKLE))),
+}
 
 
 @dataclass(frozen=True, slots=True)
@@ -137,8 +149,12 @@ def part_masks(pose: Pose, height: int, width: int) -> Parts:
         radius = LIMB_RADIUS[part] * torso_length
         mask = np.zeros((height, width), bool)
         sides = []
-        for a, b in bones:
+        for side, (a, b) in enumerate(bones):
             side_seen = pose.seen(a) and pose.seen(b)
+            if side_seen and part in LEG_CHAIN:
+                side_seen = all(points[lower][1] - points[upper][1]
+                                >= MIN_LEG_DROP * torso_length
+                                for upper, lower in LEG_CHAIN[part][side])
             sides.append(side_seen)
             if side_seen:
                 mask |= _segment_distance(xs, ys, points[a], points[b], LIMB_TRIM,
