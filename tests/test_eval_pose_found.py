@@ -83,7 +83,6 @@ def test_eval_describer_hil_with_the_pose_path(capsys: pytest.CaptureFixture[str
     assert "hil set: six-people seed 1001" in capsys.readouterr().out
 
 
-
 def test_a_person_is_matched_to_the_detection_overlapping_them_best() -> None:
     person = (100.0, 100.0, 140.0, 200.0)
     near, nearer = (104.0, 104.0, 144.0, 204.0), (101.0, 101.0, 141.0, 200.0)

@@ -196,15 +196,14 @@ def simulated_views(scenario: str = "fifty-people", frames: int = 60, seed: int 
     """
     import math
 
+    from hil.render.renderer import Renderer
+    from hil.world.scenario import load_scenario
+    from hil.world.simulation import World
     from robot_runtime.config.keyframes import KeyframesConfig
     from robot_runtime.perception.keyframes import describe_region
 
     if bottom_margin is None:
         bottom_margin = KeyframesConfig().bottom_margin
-
-    from hil.render.renderer import Renderer
-    from hil.world.scenario import load_scenario
-    from hil.world.simulation import World
 
     world = World(load_scenario(scenario), seed=seed)
     snapshot = world.snapshot()

@@ -162,8 +162,8 @@ def load_real_set(testdata: Path, labels: Path = LABELS,
             if image is None:
                 raise InputError(f"{path} (frame {frame}) is missing: run `make install`")
             images[key] = image
-        box = tuple(float(row[k]) for k in ("x1", "y1", "x2", "y2"))
-        x1, y1, x2, y2 = describe_region(box, images[key].shape, margin)  # type: ignore[arg-type]
+        box = (float(row["x1"]), float(row["y1"]), float(row["x2"]), float(row["y2"]))
+        x1, y1, x2, y2 = describe_region(box, images[key].shape, margin)
         crop = np.ascontiguousarray(images[key][y1:y2, x1:x2])
         labels_of = {slot: parse_cell(slot, row[slot]) for slot in LABELLED_SLOTS}
         samples.append(RealSample(row["crop"], row["person"], crop, labels_of))
