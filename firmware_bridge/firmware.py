@@ -266,6 +266,9 @@ class FirmwareRunner:
         self._bytes_per_s = bytes_per_s
         self._stop = threading.Event()
         self.lock = threading.Lock()  # hold it to read the core from another thread
+        # Held while the thread reads or writes the descriptor: attach() takes it, so a caller
+        # that closes the old descriptor after attach() knows the thread is done with it.
+        self._io_lock = threading.Lock()
         self._thread = threading.Thread(target=self._run, name="firmware", daemon=True)
         self.write_errors = 0
 
@@ -278,8 +281,13 @@ class FirmwareRunner:
         self._thread.join(timeout=2.0)
 
     def attach(self, fd: int | None) -> None:
-        """Serve ``fd`` from now on (``None``: unplugged, tick only)."""
-        with self.lock:
+        """Serve ``fd`` from now on (``None``: unplugged, tick only).
+
+        Returns once the thread no longer uses the previous descriptor (at most one tick), so
+        the caller may close it: its number is free for reuse then, and a thread still reading
+        it would read (or write) whatever file the process opens next, a socket for instance.
+        """
+        with self._io_lock, self.lock:
             self._fd = fd
             if fd is None:
                 self.core.unplugged(self._clock())
@@ -293,16 +301,18 @@ class FirmwareRunner:
 
     def _run(self) -> None:
         while not self._stop.is_set():
-            fd = self._fd
-            data = b""
-            if fd is None:
+            data, idle = b"", True
+            with self._io_lock:
+                fd = self._fd
+                if fd is not None:
+                    try:
+                        ready, _, _ = select.select([fd], [], [], self._tick_s)
+                        data = os.read(fd, 4096) if ready else b""
+                        idle = False
+                    except (OSError, ValueError):
+                        pass  # EIO: no slave end open
+            if idle:
                 self._stop.wait(self._tick_s)
-            else:
-                try:
-                    ready, _, _ = select.select([fd], [], [], self._tick_s)
-                    data = os.read(fd, 4096) if ready else b""
-                except (OSError, ValueError):
-                    self._stop.wait(self._tick_s)  # EIO (no slave open) or fd closed under us
             now = self._clock()
             with self.lock:
                 if fd != self._fd:
@@ -313,10 +323,13 @@ class FirmwareRunner:
                 self._write(fd, out)
 
     def _write(self, fd: int, data: bytes) -> None:
-        try:
-            os.write(fd, data)
-        except OSError:
-            self.write_errors += 1
-            return
+        with self._io_lock:
+            if fd != self._fd:  # unplugged (or replugged) since: the bytes are lost on the wire
+                return
+            try:
+                os.write(fd, data)
+            except OSError:
+                self.write_errors += 1
+                return
         if self._bytes_per_s:
             self._stop.wait(len(data) / self._bytes_per_s)
