@@ -53,6 +53,15 @@ def test_hybrid_separates_a_colour_conflict_that_cosine_would_merge() -> None:
     assert len(hybrid) == 2
 
 
+def test_a_cluster_absorbed_into_itself_gives_no_merge_record() -> None:
+    e = engine("hybrid")
+    cluster_id = e.assign(observation(1, GREEN, track_id=1)).cluster_id
+    state = e.table[cluster_id]
+    assert e.absorb(state, state, 10.0, "twice the same") is None
+    assert len(e) == 1 and e.record(cluster_id) is not None
+    assert e.record(cluster_id).member_count == 1  # type: ignore[union-attr]
+
+
 def test_co_visible_tracks_never_share_a_cluster() -> None:
     e = engine("hybrid")
     a = e.assign(observation(1, GREEN, track_id=1, frame=10), frozenset({2}))

@@ -59,7 +59,8 @@ def consolidate(engine: Host, now: float) -> Update:
     for survivor, explained in plans:
         kept = table[str(ids[survivor])]
         for i, note in explained:
-            merges.append(engine.absorb(kept, table[str(ids[i])], now, note))
+            if (merge := engine.absorb(kept, table[str(ids[i])], now, note)) is not None:
+                merges.append(merge)
         changed.append(kept.record())
     if merges:
         logger.info("consolidation merged %d clusters into %d", len(merges), len(groups))

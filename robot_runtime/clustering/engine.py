@@ -356,10 +356,12 @@ class ClusterEngine:
         return consolidate(self, now)
 
     def absorb(self, survivor: ClusterState, absorbed: ClusterState, now: float,
-               note: str = "") -> MergeRecord:
+               note: str = "") -> MergeRecord | None:
         """Fold ``absorbed`` into ``survivor`` (``note``: why, kept with the survivor) and
-        return this robot's merge record of it."""
-        self.table.fold(survivor, absorbed, now, note)
+        return this robot's merge record of it; None (and nothing changed) when the two are
+        one cluster already: a self-merge record would only confuse the peers."""
+        if not self.table.fold(survivor, absorbed, now, note):
+            return None
         return MergeRecord(
             absorbed.cluster_id, survivor.cluster_id, now, self.robot_id, self._seq()
         )

@@ -205,12 +205,13 @@ def fold_remote(
         note = merge_note(f"swarm cluster {remote.cluster_id} and {local_id} merged",
                           *engine.space.explain(remote.votes, local.votes), why)
         if remote.cluster_id < local_id:  # the smaller id survives, on every robot
-            merges = (engine.absorb(remote, local, now, note),)  # frees local's row first
+            merge = engine.absorb(remote, local, now, note)  # frees local's row first
             table.put(remote)
             survivor, created = remote, True
         else:  # absorbed on arrival: never held on its own
-            merges = (engine.absorb(local, remote, now, note),)
+            merge = engine.absorb(local, remote, now, note)
             survivor, created = local, False
+        merges = (merge,) if merge is not None else ()
         reason = "matched"
     _register_tracks(engine, survivor, fresh)
     for obs in fresh:

@@ -153,13 +153,13 @@ class ClusterTable:
         self.drop(victim.cluster_id)
 
     def fold(self, survivor: ClusterState, absorbed: ClusterState, now: float,
-             note: str = "") -> None:
+             note: str = "") -> bool:
         """Merge ``absorbed`` into ``survivor``: members, tracks, alias; summary due; ``note``
         (why) kept with the survivor's merge explanations. A cluster folded into itself is
-        left as it is (folding it would drop its state and keep its index row)."""
+        left as it is (folding it would drop its state and keep its index row): False."""
         if survivor is absorbed or survivor.cluster_id == absorbed.cluster_id:
             logger.warning("cluster %s not folded into itself", survivor.cluster_id)
-            return
+            return False
         survivor.absorb(absorbed, note)
         for key in absorbed.tracks:
             entry = self.tracks.get(key)
@@ -171,6 +171,7 @@ class ClusterTable:
         self.mark_dirty(survivor.cluster_id, now)
         self.alias(absorbed.cluster_id, survivor.cluster_id)
         self.reindex(survivor)
+        return True
 
     def rename(self, state: ClusterState, new_id: str) -> None:
         """Give a held cluster another id (a peer's merge named a survivor unknown here)."""
