@@ -37,6 +37,31 @@ def test_describe_json(scene: Path, tmp_path: Path, capsys: pytest.CaptureFixtur
     assert 0.0 < result["confidence"] <= 1.0
 
 
+def test_describe_cuts_the_box_as_the_daemon_does(scene: Path, tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """By default a tenth of the box height below the box too ([keyframes] bottom_margin), the
+    configuration's own margin with --config, the box alone with --bottom-margin 0; the strip
+    is clipped at the image's bottom (300 rows)."""
+    box = "100,60,181,240"
+    runs = {"default": [], "none": ["--bottom-margin", "0"], "bottom": ["--bottom-margin", "0.5"]}
+    config = tmp_path / "robot.toml"
+    config.write_text("[keyframes]\nbottom_margin = 0.2\n")
+    runs["config"] = ["--config", str(config)]
+    regions = {}
+    for name, extra in runs.items():
+        assert main(["describe", str(scene), "--box", box, "--json", *extra]) == 0
+        regions[name] = json.loads(capsys.readouterr().out)["region"]
+    assert regions == {"default": [100, 60, 181, 258], "none": [100, 60, 181, 240],
+                       "bottom": [100, 60, 181, 300], "config": [100, 60, 181, 276]}
+
+
+@pytest.mark.parametrize("margin", ["-0.1", "0.9", "nan"])
+def test_bad_bottom_margin(scene: Path, margin: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["describe", str(scene), "--box", "100,60,181,240",
+                 "--bottom-margin", margin]) == 1
+    assert "--bottom-margin" in capsys.readouterr().err
+
+
 def test_describe_real_photo_says_only_what_is_seen(capsys: pytest.CaptureFixture[str],
                                                     tmp_path: Path) -> None:
     """The keypoint + mask describer on an upper-body photo (matplotlib's Grace Hopper, in

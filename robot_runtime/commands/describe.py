@@ -1,4 +1,6 @@
-"""``tdsp describe FILE --box x1,y1,x2,y2``: describe one person in an image file."""
+"""``tdsp describe FILE --box x1,y1,x2,y2``: describe one person in an image file, cut as the
+daemon cuts a tracked person's box for its describer (the box and a strip below it,
+``[keyframes] bottom_margin``; ``--bottom-margin 0``: the box alone)."""
 
 from __future__ import annotations
 
@@ -15,6 +17,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("describe", help="describe the person inside a box of an image")
     parser.add_argument("file", help="image file (JPEG, PNG, ...)")
     parser.add_argument("--box", required=True, help="person box x1,y1,x2,y2 in pixels")
+    parser.add_argument("--bottom-margin", type=float, metavar="SHARE",
+                        help="share of the box height also cut below it, as the daemon cuts "
+                             "(default: the configuration's [keyframes] bottom_margin; 0: the "
+                             "box alone)")
     parser.add_argument("--describer", default="attributes", help="attributes (default) or openai")
     parser.add_argument("--config", help="robot TOML configuration: its [describer] section")
     parser.add_argument("--phrasing", choices=("canonical", "varied"), help="override phrasing")
@@ -34,14 +40,19 @@ def parse_box(text: str) -> tuple[float, float, float, float]:
     return x1, y1, x2, y2
 
 
-def crop_box(image: np.ndarray, box: tuple[float, float, float, float]) -> np.ndarray:
-    """The part of ``image`` inside ``box``, clipped to the image; errors if nothing is left."""
-    h, w = image.shape[:2]
-    x1, y1 = max(0, int(np.floor(box[0]))), max(0, int(np.floor(box[1])))
-    x2, y2 = min(w, int(np.ceil(box[2]))), min(h, int(np.ceil(box[3])))
+def crop_region(image: np.ndarray, box: tuple[float, float, float, float],
+                bottom_margin: float) -> tuple[int, int, int, int]:
+    """The pixels the daemon would describe for ``box``
+    (:func:`~robot_runtime.perception.keyframes.describe_region`); errors if nothing is left."""
+    from robot_runtime.perception.keyframes import describe_region
+
+    if not 0.0 <= bottom_margin <= 0.5:
+        raise InputError(f"--bottom-margin: expected a share in [0, 0.5], got {bottom_margin}")
+    x1, y1, x2, y2 = describe_region(box, image.shape, bottom_margin)
     if x2 - x1 < 1 or y2 - y1 < 1:
+        h, w = image.shape[:2]
         raise InputError(f"--box: {box} lies outside the {w}x{h} image")
-    return image[y1:y2, x1:x2]
+    return x1, y1, x2, y2
 
 
 def read_image(path: str) -> np.ndarray:
@@ -57,12 +68,14 @@ def read_image(path: str) -> np.ndarray:
 
 
 def run_describe(args: argparse.Namespace) -> int:
-    from robot_runtime.config import DescriberConfig, load_config
+    from robot_runtime.config import DescriberConfig, KeyframesConfig, load_config
     from robot_runtime.perception.describers import build_describer
 
-    section = (
-        load_config(args.config).describer if args.config else DescriberConfig.model_validate({})
-    )
+    robot = load_config(args.config) if args.config else None
+    section = robot.describer if robot else DescriberConfig.model_validate({})
+    margin = args.bottom_margin
+    if margin is None:
+        margin = (robot.keyframes if robot else KeyframesConfig()).bottom_margin
     overrides: dict[str, object] = {"name": args.describer}
     if args.phrasing:
         overrides["phrasing"] = args.phrasing
@@ -72,9 +85,11 @@ def run_describe(args: argparse.Namespace) -> int:
         raise InputError(
             f"--describer: expected attributes or openai, got {args.describer!r}"
         ) from None
-    crop = crop_box(read_image(args.file), parse_box(args.box))
-    description = build_describer(config).describe(crop)
+    image = read_image(args.file)
+    x1, y1, x2, y2 = crop_region(image, parse_box(args.box), margin)
+    description = build_describer(config).describe(image[y1:y2, x1:x2])
     result = {"text": description.text, "attributes": description.attributes.to_dict(),
+              "region": [x1, y1, x2, y2],
               "confidence": description.confidence, "source": description.source,
               "slot_confidence": dict(description.slot_confidence)}
     if args.json:
