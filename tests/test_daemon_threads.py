@@ -1,8 +1,9 @@
 """The real daemon in threads mode on a robot-like rig (see :mod:`tests.support.daemon_rig`).
 
 One ``tdsp run`` process for the module: vtest.avi looped (real pedestrians), the reference
-firmware on a real pty, ``$NOTIFY_SOCKET`` bound here, the query socket in a tmp dir. The tests
-run in file order against it: ready and watchdog, perception to store, the base driven, status
+firmware on a real pty, ``$NOTIFY_SOCKET`` bound here, the query socket in a tmp dir. The fixture
+hands it over ready and each test waits for what it needs, so any one of them runs alone too
+(``-k``); in file order they go: ready and watchdog, perception to store, the base driven, status
 and query over the socket (our client, the CLI, socat, junk), the pty unplugged and back, and
 last SIGTERM with the store checked after the exit.
 """
@@ -27,8 +28,10 @@ pytestmark = pytest.mark.timeout(240)
 
 @pytest.fixture(scope="module")
 def rig(vtest_path: Path) -> Iterator[DaemonRig]:
+    """The daemon, ready (its query socket up) whichever of the tests runs first."""
     with DaemonRig(vtest_path) as daemon:
         daemon.start(watchdog_usec=2_000_000)
+        daemon.wait_for("READY=1", 180.0)
         yield daemon
 
 
@@ -111,7 +114,7 @@ def test_junk_query_clients_do_not_hurt(rig: DaemonRig, junk: bytes) -> None:
 
 
 def test_pty_unplugged_and_back(rig: DaemonRig) -> None:
-    before = rig.daemon_stats()["counters"]["frames_processed"]
+    before = rig.daemon_stats()["counters"].get("frames_processed", 0)
     rig.firmware.unplug()
     rig.wait_until(lambda s: s["base"]["state"] != "connected", 20.0, "link noticed the unplug")
     time.sleep(1.0)
@@ -134,6 +137,7 @@ def test_pty_unplugged_and_back(rig: DaemonRig) -> None:
 
 
 def test_sigterm_stops_cleanly_and_the_store_is_consistent(rig: DaemonRig) -> None:
+    rig.wait_until(clustered, 150.0, "descriptions and clusters before the stop")
     stats = rig.call("stats")
     observed = stats["store"]["observations"]
     assert rig.terminate(timeout_s=60.0) == 0, rig.log()
