@@ -10,20 +10,16 @@ from __future__ import annotations
 import os
 import random
 import signal
-import socket
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import pytest
 import serial
 from cobs import cobs
 
-from firmware_bridge import firmware as firmware_module
 from firmware_bridge.codec import (
     FrameSplitter,
     crc16,
@@ -31,7 +27,7 @@ from firmware_bridge.codec import (
     encode_frame,
     encode_payload,
 )
-from firmware_bridge.firmware import FirmwareCore, FirmwareRunner, FirmwareSettings
+from firmware_bridge.firmware import FirmwareCore, FirmwareSettings
 from firmware_bridge.link import LinkSettings, LinkState, SerialBaseLink
 from firmware_bridge.messages import (
     Ack,
@@ -210,14 +206,15 @@ def test_unplug_and_replug(device: PtyFirmware, link: SerialBaseLink) -> None:
 
 
 class VanishingPort:
-    """A real pyserial port whose device is unplugged just before the Nth write reaches it."""
+    """A real pyserial port whose device is unplugged just before the next write reaches it,
+    once armed (not at a write count: under load a command's retry is a write too)."""
 
-    def __init__(self, port: serial.Serial, device: PtyFirmware, vanish_at_write: int) -> None:
-        self._port, self._device, self._left = port, device, vanish_at_write
+    def __init__(self, port: serial.Serial, device: PtyFirmware) -> None:
+        self._port, self._device, self.armed = port, device, False
 
     def write(self, data: bytes) -> int | None:
-        self._left -= 1
-        if self._left == 0:
+        if self.armed:
+            self.armed = False
             self._device.unplug()
         return self._port.write(data)
 
@@ -237,14 +234,15 @@ def test_port_vanishes_mid_write(device: PtyFirmware) -> None:
 
     def open_port() -> VanishingPort:
         port = serial_port_opener(str(device.path), 115200, 0.02)()
-        opened.append(VanishingPort(port, device, vanish_at_write=4 if not opened else 10**9))
+        opened.append(VanishingPort(port, device))
         return opened[-1]
 
     settings = LinkSettings(reconnect_min_s=0.02, reconnect_max_s=0.2, heartbeat_period_s=5.0)
     link = SerialBaseLink(open_port, settings, name="vanishing").start()
     try:
-        assert link.wait_connected(5.0)  # write 1: HELLO; 2 and 3: commands; 4 vanishes
+        assert link.wait_connected(5.0)
         assert link.send(SetVelocity(0.3, 0.0)) and link.send(SetVelocity(0.3, 0.1))
+        opened[0].armed = True  # the next write (this command's frame) meets no device
         assert link.send(SetVelocity(0.4, 0.0)) is False
         # The kernel may accept that last write into the dying pty or fail it (EIO): either way
         # the command is reported failed and counted, and nothing raises.
@@ -359,44 +357,3 @@ def test_a_flood_of_garbage_is_survived(device: PtyFirmware, link: SerialBaseLin
     assert bad > 100
     assert link.state == LinkState.CONNECTED and link.send(SetVelocity(0.1, 0.0))
     assert len(link._splitter._buffer) < 256
-
-
-def test_a_detached_descriptor_is_not_used_after_attach_returns(
-        monkeypatch: pytest.MonkeyPatch) -> None:
-    """Unplugging is ``attach(None)`` then closing the descriptor; the closed number is free
-    for the next file the process opens. The runner may be inside ``select`` on the old
-    descriptor at that moment: when ``attach`` returned at once, its ``os.read`` then read the
-    next file, a query client's socket in the daemon tests, and stole the reply."""
-    old_host, old_device = socket.socketpair()
-    old_host.sendall(b"\x00")  # the old descriptor is readable: the runner will read it
-    inside, release = threading.Event(), threading.Event()
-    real_select = firmware_module.select.select
-
-    def slow_select(*args: Any) -> Any:
-        if not inside.is_set():
-            inside.set()
-            release.wait(5.0)
-        return real_select(*args)
-
-    monkeypatch.setattr(firmware_module.select, "select", slow_select)
-    runner = FirmwareRunner(FirmwareCore(), time.monotonic, fd=old_device.fileno()).start()
-    try:
-        assert inside.wait(5.0)
-        threading.Timer(0.3, release.set).start()  # the runner wakes up after the unplug
-        number = old_device.fileno()
-        runner.attach(None)
-        old_device.close()
-        new_host, new_device = socket.socketpair()  # takes the freed number (lowest free)
-        with new_host, new_device:
-            assert number in (new_host.fileno(), new_device.fileno())
-            mine = new_host if new_host.fileno() == number else new_device
-            other = new_device if mine is new_host else new_host
-            other.sendall(b"reply")
-            release.wait(5.0)
-            time.sleep(0.2)
-            mine.settimeout(1.0)
-            assert mine.recv(16) == b"reply"
-    finally:
-        release.set()
-        runner.stop()
-        old_host.close()

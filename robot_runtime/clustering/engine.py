@@ -358,13 +358,11 @@ class ClusterEngine:
     def absorb(self, survivor: ClusterState, absorbed: ClusterState, now: float,
                note: str = "") -> MergeRecord | None:
         """Fold ``absorbed`` into ``survivor`` (``note``: why, kept with the survivor) and
-        return this robot's merge record of it; None (and nothing changed) when the two are
-        one cluster already: a self-merge record would only confuse the peers."""
+        return this robot's merge record of it; None when they are one cluster already."""
         if not self.table.fold(survivor, absorbed, now, note):
             return None
-        return MergeRecord(
-            absorbed.cluster_id, survivor.cluster_id, now, self.robot_id, self._seq()
-        )
+        return MergeRecord(absorbed.cluster_id, survivor.cluster_id, now, self.robot_id,
+                           self._seq())
 
     def _seq(self) -> int:
         if self._next_seq is not None:
