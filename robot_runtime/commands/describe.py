@@ -22,7 +22,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "(default: the configuration's [keyframes] bottom_margin; 0: the "
                              "box alone)")
     parser.add_argument("--describer", default="attributes", help="attributes (default) or openai")
-    parser.add_argument("--config", help="robot TOML configuration: its [describer] section")
+    parser.add_argument("--config", help="robot TOML configuration: its [describer] and "
+                        "[keyframes] sections")
     parser.add_argument("--phrasing", choices=("canonical", "varied"), help="override phrasing")
     parser.add_argument("--json", action="store_true", help="print JSON")
     parser.set_defaults(func=run_describe)
