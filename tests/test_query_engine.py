@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from robot_runtime.clock import ManualClock
@@ -125,3 +126,27 @@ def test_an_unchanged_store_is_not_reloaded(store: tuple[StoreReader, dict[str, 
     clock.advance(60.0)
     engine.query("a man in black")
     assert source.loads == 2
+
+
+def test_the_query_section_sets_what_a_colour_clash_costs(
+        store: tuple[StoreReader, dict[str, str]]) -> None:
+    """``[query] conflict_penalty`` (not the clustering's): a colour the query names and the
+    cluster contradicts costs that much of the slot's share of the agreement."""
+    from robot_runtime.config import DaemonConfig
+    from robot_runtime.query.local import local_engine_for
+
+    class Embedder:
+        def embed(self, texts: list[str]) -> np.ndarray:
+            return bag_embed(texts)
+
+    reader, clusters = store
+    agreement = {}
+    for penalty in (2.0, 4.0):
+        config = DaemonConfig.model_validate({"query": {"conflict_penalty": penalty},
+                                              "clustering": {"conflict_penalty": 9.0}})
+        engine = local_engine_for(reader, config, Embedder())  # type: ignore[arg-type]
+        hits = engine.query("a lady with a pink t-shirt", k=len(clusters))
+        agreement[penalty] = next(h.agreement for h in hits if h.cluster_id == clusters["green"])
+    share = engine.space.slot_weight("upper_color") / engine.space.total_weight
+    assert agreement[2.0] - agreement[4.0] == pytest.approx(2.0 * share, abs=1e-5)
+    assert DaemonConfig().query.conflict_penalty == 2.0

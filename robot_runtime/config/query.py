@@ -19,6 +19,12 @@ class QueryConfig(Section):
     attribute_weight: float = Field(
         2.0, ge=0, le=20, description="Weight of attribute agreement against cosine in ranking"
     )
+    conflict_penalty: float = Field(
+        2.0, ge=0, le=20,
+        description="Ranking: slot similarity of a colour the query names and the cluster's votes "
+        "contradict is -this (the describer confuses colours: 4, the clustering's fixed rule, "
+        "buried the asked-for person under a stated clash; HIL tuning runs, docs/results.md)",
+    )
     refresh_s: float = Field(
         1.0,
         ge=0,

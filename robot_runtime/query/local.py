@@ -42,6 +42,6 @@ def local_engine_for(source: ClusterSource, config: DaemonConfig,
         embed=lambda texts: embedder.embed(texts),
         parse=parse_attributes,
         attribute_weight=config.query.attribute_weight,
-        conflict_penalty=config.clustering.conflict_penalty,
+        conflict_penalty=config.query.conflict_penalty,
         refresh_s=config.query.refresh_s,
     )
