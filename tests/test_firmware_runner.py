@@ -3,6 +3,7 @@ socket here): what it may and may not touch once the cable is out."""
 
 from __future__ import annotations
 
+import os
 import socket
 import threading
 import time
@@ -38,17 +39,19 @@ def test_a_detached_descriptor_is_not_used_after_attach_returns(
         threading.Timer(0.3, release.set).start()  # the runner wakes up after the unplug
         number = old_device.fileno()
         runner.attach(None)
+        new_host, new_device = socket.socketpair()  # opened while the old number is taken
         old_device.close()
-        new_host, new_device = socket.socketpair()  # takes the freed number (lowest free)
-        with new_host, new_device:
-            assert number in (new_host.fileno(), new_device.fileno())
-            mine = new_host if new_host.fileno() == number else new_device
-            other = new_device if mine is new_host else new_host
-            other.sendall(b"reply")
+        os.dup2(new_device.fileno(), number)  # the freed number now names the new socket
+        try:
+            new_host.sendall(b"reply")
             release.wait(5.0)
             time.sleep(0.2)
-            mine.settimeout(1.0)
-            assert mine.recv(16) == b"reply"
+            new_device.settimeout(1.0)
+            assert new_device.recv(16) == b"reply"
+        finally:
+            os.close(number)
+            new_host.close()
+            new_device.close()
     finally:
         release.set()
         runner.stop()
