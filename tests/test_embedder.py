@@ -46,8 +46,8 @@ def test_shape_dtype_norm_and_order(embedder, reference) -> None:
     np.testing.assert_allclose(np.linalg.norm(got, axis=1), 1.0, atol=1e-5)
     one_by_one = np.stack([embedder.embed([s])[0] for s in sentences])
     # Batched and alone, a sentence's vector is the same one (other sentences are < 0.95 away).
-    # Not bit-equal: the int8 kernels round a padded batch differently (0.99982 in one fresh
-    # clone's `make models` build, 2026-12-25; > 0.9999 in the others so far).
+    # Not bit-equal: the int8 kernels round a padded batch differently (0.99982 once, in a
+    # fresh clone's full suite with the same model file, 2026-12-25; > 0.9999 otherwise).
     assert (one_by_one * got).sum(axis=1).min() > 0.999
 
 
