@@ -21,9 +21,9 @@ class QueryConfig(Section):
     )
     conflict_penalty: float = Field(
         2.0, ge=0, le=20,
-        description="Ranking: slot similarity of a colour the query names and the cluster's votes "
-        "contradict is -this (the describer confuses colours: 4, the clustering's fixed rule, "
-        "buried the asked-for person under a stated clash; HIL tuning runs, docs/results.md)",
+        description="Ranking: a colour the query names that the cluster's votes contradict "
+        "scores -this for its slot (the describer confuses colours: at 4, one wrong colour "
+        "buried the asked-for person; chosen on HIL tuning runs, docs/results.md)",
     )
     refresh_s: float = Field(
         1.0,
